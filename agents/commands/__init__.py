@@ -1,0 +1,1 @@
+"""One module per ``marl`` subcommand; each exposes ``register(subparsers)``."""

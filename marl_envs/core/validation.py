@@ -1,0 +1,128 @@
+"""Input checks shared by the envs: every bad action or keyword gets a ValueError/TypeError that names
+the agent, the value and what was expected. Nothing here uses ``assert``, which ``python -O`` removes."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+
+def check_step_agents(env_name: str, live_agents: list[str], actions: Any) -> None:
+    """Raise if ``actions`` is not a dict with exactly one entry per live agent."""
+    if not live_agents:
+        raise ValueError(
+            f"{env_name}: step() called with no live agents: call reset() first "
+            "(before the first episode, or after the last one ended)"
+        )
+    if not isinstance(actions, Mapping):
+        raise TypeError(
+            f"{env_name}: step() takes a dict {{agent: action}} for agents {live_agents}, "
+            f"got {type(actions).__name__}"
+        )
+    missing = [a for a in live_agents if a not in actions]
+    unknown = [a for a in actions if a not in live_agents]
+    if missing or unknown:
+        parts = []
+        if missing:
+            parts.append(f"missing actions for {missing}")
+        if unknown:
+            parts.append(f"actions for unknown or finished agents {unknown}")
+        raise ValueError(
+            f"{env_name}: step() {' and '.join(parts)}; expected exactly the agents {live_agents}"
+        )
+
+
+def discrete_action(agent: str, action: Any, n: int) -> int:
+    """``action`` as a Python int in ``0..n-1``, or a clear error."""
+    if isinstance(action, np.ndarray):
+        if action.shape != ():
+            raise ValueError(
+                f"action for {agent!r} has shape {action.shape}; expected a scalar in 0..{n - 1}"
+            )
+        action = action.item()
+    if isinstance(action, bool) or not isinstance(action, int | np.integer):
+        if isinstance(action, float | np.floating) and not math.isfinite(action):
+            raise ValueError(f"action for {agent!r} is {action!r}; expected an integer in 0..{n - 1}")
+        raise TypeError(
+            f"action for {agent!r} is {action!r} of type {type(action).__name__}; "
+            f"expected an integer in 0..{n - 1}"
+        )
+    value = int(action)
+    if not 0 <= value < n:
+        raise ValueError(f"action for {agent!r} is {value}; expected an integer in 0..{n - 1}")
+    return value
+
+
+def box_action(agent: str, action: Any, space: spaces.Box) -> np.ndarray:
+    """``action`` as a float64 array inside ``space``, or a clear error (nothing is clipped)."""
+    try:
+        value = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise TypeError(
+            f"action for {agent!r} is {action!r}; expected a float array of shape {space.shape}"
+        ) from err
+    if value.shape != space.shape:
+        raise ValueError(
+            f"action for {agent!r} has shape {value.shape} ({action!r}); expected shape {space.shape} "
+            f"with values in [{_fmt(space.low)}, {_fmt(space.high)}]"
+        )
+    if not np.all(np.isfinite(value)):
+        raise ValueError(f"action for {agent!r} is {action!r}; expected finite values (no NaN or inf)")
+    if np.any(value < space.low) or np.any(value > space.high):
+        raise ValueError(
+            f"action for {agent!r} is {_fmt(value)}, outside the action space: expected values in "
+            f"[{_fmt(space.low)}, {_fmt(space.high)}] (actions are not clipped)"
+        )
+    return value
+
+
+def _fmt(values: np.ndarray) -> str:
+    flat = np.asarray(values).ravel()
+    return "[" + ", ".join(f"{v:g}" for v in flat) + "]" if flat.size > 1 else f"{flat[0]:g}"
+
+
+def check_positive(name: str, value: Any) -> float:
+    """``value`` as a float, if it is a finite positive number."""
+    number = check_number(name, value)
+    if not number > 0:
+        raise ValueError(f"{name} must be positive, got {value!r}")
+    return number
+
+
+def check_non_negative(name: str, value: Any) -> float:
+    number = check_number(name, value)
+    if number < 0:
+        raise ValueError(f"{name} must be non-negative, got {value!r}")
+    return number
+
+
+def check_number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise TypeError(f"{name} must be a number, got {value!r} of type {type(value).__name__}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return number
+
+
+def check_choice(name: str, value: Any, choices: Iterable[Any]) -> Any:
+    options = tuple(choices)
+    if value not in options:
+        raise ValueError(f"{name} must be one of {options}, got {value!r}")
+    return value
+
+
+def check_multiple(name: str, value: float, unit: float, unit_name: str) -> int:
+    """``value / unit`` as an int, if ``value`` is a whole multiple of ``unit`` (within 1e-9)."""
+    ratio = value / unit
+    count = round(ratio)
+    if abs(ratio - count) > 1e-9:
+        raise ValueError(
+            f"{name}={value!r} is not a multiple of the {unit_name} ({unit:g} s); "
+            f"the nearest multiples are {math.floor(ratio) * unit:g} s and {math.ceil(ratio) * unit:g} s"
+        )
+    return count

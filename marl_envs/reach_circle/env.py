@@ -1,0 +1,467 @@
+"""The adversarial circle task: an attacker tries to reach a circle, a defender tries to block it."""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from pettingzoo import ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec
+
+from marl_envs.core import validation
+from marl_envs.core.geometry import Field
+from marl_envs.core.latency import DelayLine
+from marl_envs.core.motion import HolonomicNavigator
+from marl_envs.core.world import DiscRobot, confine, make_space, separate_discs
+
+ATTACKER, DEFENDER = "attacker", "defender"
+NUM_POINTS = 7  # the discrete action's points on the action line
+CENTRE_POINT = NUM_POINTS // 2
+
+# A frame of the world: (ax, ay, avx, avy, dx, dy, dvx, dvy), world coordinates.
+WorldFrame = tuple[float, float, float, float, float, float, float, float]
+
+COLOURS = {
+    "background": (24, 96, 40),
+    "wall": (230, 230, 230),
+    "circle": (250, 210, 60),
+    ATTACKER: (220, 60, 50),
+    DEFENDER: (50, 110, 230),
+    "target": (255, 255, 255),
+}
+
+
+def action_point(ax: float, ay: float, position: float) -> tuple[float, float]:
+    """The point named by ``position`` in [-1, 1] on the action line of an attacker seen at ``(ax, ay)``.
+
+    The line passes through the circle's centre (the origin), perpendicular to the centre-to-attacker
+    direction, and is ``3 d`` long for an attacker at distance ``d``; -1 and 1 are its ends, 0 the
+    centre. The discrete action ``k`` is ``position = (k - 3) / 3``: the point ``(k - 3) * (d / 2) * u``
+    with ``u`` the centre-to-attacker direction turned 90 degrees counter-clockwise.
+    """
+    # u * (1.5 d) = (-ay, ax) * 1.5: the distance d cancels out of the unit vector.
+    return -1.5 * position * ay, 1.5 * position * ax
+
+
+class ReachCircleEnv(ParallelEnv):
+    """## Description
+
+    Two small-size-league robots on a walled 4.9 m x 3.4 m field. The **attacker** tries to get its
+    centre inside a circle of radius 0.25 m at the middle of the field; the **defender** tries to stop
+    it. Neither learner drives wheels: each names a target point, and a navigation module below it
+    (speed- and acceleration-limited, with obstacle avoidance) drives the robot there for the 0.1 s
+    decision period. The control loop has 0.1 s latency, realised here as each agent seeing its own
+    state exactly and its opponent's state as it was 0.1 s ago, which is what makes faking possible.
+
+    ## Action Space
+
+    ``Discrete(7)`` for both agents. For an attacker at distance ``d`` from the centre, action ``k`` names
+    the point ``centre + (k - 3) * (d / 2) * u``, ``u`` the unit vector perpendicular to the
+    centre-to-attacker direction (counter-clockwise): seven points on a line of length ``3 d`` through
+    the centre. The attacker drives to the named point; the defender drives to the midpoint between the
+    attacker and the named point. Each agent builds the points from its own view, so the defender's
+    line uses the attacker's delayed position. A target outside the field is clamped into the field
+    shrunk by the robot radius (the only clipping the env does). The target is fixed at the decision
+    and held for the whole period.
+
+    With ``continuous_actions=True`` the space is ``Box(-1, 1, (1,), float32)``: a position along the same
+    line, -1 and 1 its ends, so that ``k`` corresponds to ``(k - 3) / 3``.
+
+    ## Observation Space
+
+    ``Box(7)``, float32, in a frame rotated about the centre so that the attacker, as this agent sees
+    it, lies on the positive x axis (the task is symmetric under rotation):
+
+    | Num | Observation                                   | Min     | Max     | Unit |
+    |-----|-----------------------------------------------|---------|---------|------|
+    | 0   | attacker distance to the centre               | 0       | D       | m    |
+    | 1   | attacker radial velocity (away from centre)   | -vmax   | vmax    | m/s  |
+    | 2   | attacker tangential velocity (along ``u``)    | -vmax   | vmax    | m/s  |
+    | 3   | defender x                                    | -D      | D       | m    |
+    | 4   | defender y                                    | -D      | D       | m    |
+    | 5   | defender vx                                   | -vmax   | vmax    | m/s  |
+    | 6   | defender vy                                   | -vmax   | vmax    | m/s  |
+
+    ``D`` is the half-diagonal of the field (2.98 m by default) and ``vmax`` is ``max_speed``. The agent's
+    own entries are current; the opponent's are ``latency`` seconds old. ``obs_mode="global"`` gives the
+    world-frame ``[ax, ay, avx, avy, dx, dy, dvx, dvy]`` instead (x in ±2.45 m, y in ±1.7 m, velocities in
+    ±vmax by default), under the same latency rule. :meth:`state` returns the current, undelayed global
+    8 values.
+
+    ## Rewards
+
+    +1 to the attacker and -1 to the defender on the step where the attacker's centre enters the
+    circle; 0 everywhere else. Learners discount per second of ``infos[agent]["time"]`` (the paper used
+    0.8 per second).
+
+    ## Starting State
+
+    The attacker at distance ``start_distance + circle_radius`` (1.25 m) from the centre, at a radial
+    angle drawn uniformly from the seeded RNG; the defender half-way between the attacker and the centre;
+    both at rest.
+
+    ## Episode End
+
+    * Termination: the attacker's centre is inside the circle. This is checked every frame, so the
+      last step can be shorter than 0.1 s (``infos[agent]["dt"]`` says how long it was).
+    * Truncation: ``max_time`` seconds (10 s, 100 decisions) have passed.
+
+    ``infos[agent]`` holds ``time`` (seconds since reset) and ``dt`` (seconds this step lasted).
+
+    ## Arguments
+
+    | Argument              | Default      | Meaning                                                         |
+    |-----------------------|--------------|-----------------------------------------------------------------|
+    | `field_size`          | (4.9, 3.4)   | walled field width and height, m                                |
+    | `circle_radius`       | 0.25         | radius of the goal circle, m                                    |
+    | `robot_radius`        | 0.09         | robot disc radius, m                                            |
+    | `max_speed`           | 2.0          | speed limit, m/s                                                |
+    | `max_accel`           | 3.0          | acceleration limit, m/s^2                                       |
+    | `margin`              | 0.05         | avoidance clearance beyond touching (2 r + margin), m           |
+    | `latency`             | 0.1          | control latency, s; a multiple of the frame time                |
+    | `frame_rate`          | 30           | vision frames per second                                        |
+    | `frames_per_decision` | 3            | frames per env step (0.1 s)                                     |
+    | `substeps`            | 1            | physics steps per frame                                         |
+    | `start_distance`      | 1.0          | attacker's starting distance from the circle's edge, m          |
+    | `max_time`            | 10.0         | truncation time, s; a multiple of the decision period           |
+    | `max_cycles`          | None         | truncation in decisions instead (PettingZoo's convention)       |
+    | `continuous_actions`  | False        | ``Box(-1, 1, (1,))`` actions instead of ``Discrete(7)``         |
+    | `obs_mode`            | "rotated"    | "rotated" (7 values) or "global" (8 values)                     |
+    | `render_mode`         | None         | None, "rgb_array" or "human"                                    |
+    | `render_fps`          | None         | human window rate; None plays in real time                      |
+
+    ```python
+    from marl_envs import reach_circle_v0
+    env = reach_circle_v0.parallel_env(latency=0.0, continuous_actions=True)
+    ```
+
+    ## Version History
+
+    * v0: initial release.
+    """
+
+    metadata = {
+        "name": "reach_circle_v0",
+        "render_modes": ["rgb_array", "human"],
+        "render_fps": 10,
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        field_size: tuple[float, float] = (4.9, 3.4),
+        circle_radius: float = 0.25,
+        robot_radius: float = 0.09,
+        max_speed: float = 2.0,
+        max_accel: float = 3.0,
+        margin: float = 0.05,
+        latency: float = 0.1,
+        frame_rate: int = 30,
+        frames_per_decision: int = 3,
+        substeps: int = 1,
+        start_distance: float = 1.0,
+        max_time: float = 10.0,
+        max_cycles: int | None = None,
+        continuous_actions: bool = False,
+        obs_mode: str = "rotated",
+        render_mode: str | None = None,
+        render_fps: float | None = None,
+    ) -> None:
+        if not (isinstance(field_size, tuple | list) and len(field_size) == 2):
+            raise ValueError(f"field_size must be (width, height) in metres, got {field_size!r}")
+        width = validation.check_positive("field_size[0] (width)", field_size[0])
+        height = validation.check_positive("field_size[1] (height)", field_size[1])
+        self.field = Field.centred(width, height)
+        self.circle_radius = validation.check_positive("circle_radius", circle_radius)
+        self.robot_radius = validation.check_positive("robot_radius", robot_radius)
+        self.max_speed = validation.check_positive("max_speed", max_speed)
+        self.max_accel = validation.check_positive("max_accel", max_accel)
+        self.margin = validation.check_non_negative("margin", margin)
+        self.frame_rate = _check_count("frame_rate", frame_rate)
+        self.frames_per_decision = _check_count("frames_per_decision", frames_per_decision)
+        self.substeps = _check_count("substeps", substeps)
+        self.frame_time = 1.0 / self.frame_rate  # seconds per vision frame
+        self.decision_period = self.frames_per_decision * self.frame_time  # seconds per env step
+        self.latency = validation.check_non_negative("latency", latency)
+        self.latency_frames = validation.check_multiple(
+            "latency", self.latency, self.frame_time, "frame time"
+        )
+        self.start_distance = validation.check_positive("start_distance", start_distance)
+        start_radius = self.start_distance + self.circle_radius
+        room = min(width, height) / 2 - self.robot_radius
+        if start_radius > room:
+            raise ValueError(
+                f"start_distance={start_distance!r}: the attacker would start {start_radius:g} m from the "
+                f"centre, but the field only has room for {room:g} m (half its smaller side less the robot)"
+            )
+        if max_cycles is not None:
+            self.max_cycles = _check_count("max_cycles", max_cycles)
+            self.max_time = self.max_cycles * self.decision_period
+        else:
+            self.max_time = validation.check_positive("max_time", max_time)
+            self.max_cycles = validation.check_multiple(
+                "max_time", self.max_time, self.decision_period, "decision period"
+            )
+        if not isinstance(continuous_actions, bool):
+            raise TypeError(f"continuous_actions must be True or False, got {continuous_actions!r}")
+        self.continuous_actions = continuous_actions
+        self.obs_mode = validation.check_choice("obs_mode", obs_mode, ("rotated", "global"))
+        if render_mode is not None:
+            validation.check_choice("render_mode", render_mode, self.metadata["render_modes"])
+        self.render_mode = render_mode
+        self.render_fps = (
+            1.0 / self.decision_period
+            if render_fps is None
+            else validation.check_positive("render_fps", render_fps)
+        )
+
+        self.possible_agents = [ATTACKER, DEFENDER]
+        self.agents: list[str] = []
+        self._arena = self.field.shrunk(self.robot_radius)  # where a robot's centre can be
+        self._navigator = HolonomicNavigator(
+            self.max_speed, self.max_accel, clearance=2 * self.robot_radius + self.margin
+        )
+        self._action_spaces = {
+            agent: spaces.Box(-1.0, 1.0, (1,), np.float32)
+            if continuous_actions
+            else spaces.Discrete(NUM_POINTS)
+            for agent in self.possible_agents
+        }
+        observation_space = self._make_observation_space()
+        self._observation_spaces = {agent: observation_space for agent in self.possible_agents}
+        self.state_space = self._global_space()
+        self.np_random, _ = seeding.np_random(None)
+        self._history: DelayLine[WorldFrame] = DelayLine(self.latency_frames)
+        self._renderer = None
+        self._trails: dict[str, deque[tuple[float, float]]] = {}
+        self._targets: dict[str, tuple[float, float]] = {}
+        self._steps = 0
+        self._time = 0.0
+
+    # -- spaces -------------------------------------------------------------------------------------
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self._observation_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Space:
+        return self._action_spaces[agent]
+
+    def _make_observation_space(self) -> spaces.Box:
+        if self.obs_mode == "global":
+            return self._global_space()
+        reach, v = self.field.half_diagonal, self.max_speed
+        low = np.array([0.0, -v, -v, -reach, -reach, -v, -v], dtype=np.float32)
+        high = np.array([reach, v, v, reach, reach, v, v], dtype=np.float32)
+        return spaces.Box(low, high, dtype=np.float32)
+
+    def _global_space(self) -> spaces.Box:
+        f, v = self.field, self.max_speed
+        low = np.array([f.x_min, f.y_min, -v, -v] * 2, dtype=np.float32)
+        high = np.array([f.x_max, f.y_max, v, v] * 2, dtype=np.float32)
+        return spaces.Box(low, high, dtype=np.float32)
+
+    # -- episode ------------------------------------------------------------------------------------
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
+        if seed is not None:
+            self.np_random, _ = seeding.np_random(seed)
+        angle = self.np_random.uniform(-math.pi, math.pi)
+        radius = self.start_distance + self.circle_radius
+        ax, ay = radius * math.cos(angle), radius * math.sin(angle)
+        self._space = make_space(self.field)
+        self._attacker = DiscRobot(self._space, ax, ay, self.robot_radius)
+        self._defender = DiscRobot(self._space, ax / 2, ay / 2, self.robot_radius)
+        self._history.reset((ax, ay, 0.0, 0.0, ax / 2, ay / 2, 0.0, 0.0))
+        self._steps = 0
+        self._time = 0.0
+        self._targets = {}
+        self.agents = self.possible_agents[:]
+        if self.render_mode is not None:
+            self._trails = {agent: deque(maxlen=30) for agent in self.possible_agents}
+            self._record_trails()
+        infos = {agent: {"time": 0.0, "dt": 0.0} for agent in self.agents}
+        return self._observe_all(), infos
+
+    def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
+        validation.check_step_agents(self.metadata["name"], self.agents, actions)
+        position = {agent: self._line_position(agent, actions[agent]) for agent in self.agents}
+
+        now = self._history.latest
+        seen_by_defender = self._history.delayed
+        ax, ay = now[0], now[1]
+        att_target = self._arena.clamp(*action_point(ax, ay, position[ATTACKER]))
+        dax, day = seen_by_defender[0], seen_by_defender[1]
+        px, py = action_point(dax, day, position[DEFENDER])
+        def_target = self._arena.clamp((dax + px) / 2, (day + py) / 2)
+        self._targets = {ATTACKER: att_target, DEFENDER: def_target}
+
+        reached, frames = self._simulate(att_target, def_target)
+        dt = frames * self.frame_time
+        self._steps += 1
+        self._time = (self._steps - 1) * self.decision_period + dt
+        truncated = not reached and self._steps >= self.max_cycles
+        reward = 1.0 if reached else 0.0
+        agents = self.agents
+        observations = self._observe_all()
+        rewards = {ATTACKER: reward, DEFENDER: -reward}
+        terminations = dict.fromkeys(agents, reached)
+        truncations = dict.fromkeys(agents, truncated)
+        infos = {agent: {"time": self._time, "dt": dt} for agent in agents}
+        if reached or truncated:
+            self.agents = []
+        if self.render_mode is not None:
+            self._record_trails()
+            if self.render_mode == "human":
+                self.render()
+        return observations, rewards, terminations, truncations, infos
+
+    def _line_position(self, agent: str, action: Any) -> float:
+        """The action as a position in [-1, 1] along the action line, validated."""
+        if self.continuous_actions:
+            return float(validation.box_action(agent, action, self._action_spaces[agent])[0])
+        return (validation.discrete_action(agent, action, NUM_POINTS) - CENTRE_POINT) / CENTRE_POINT
+
+    def _simulate(self, att_target: tuple[float, float], def_target: tuple[float, float]) -> tuple[bool, int]:
+        """Run one decision period; returns (attacker reached the circle, frames simulated)."""
+        space, nav, arena = self._space, self._navigator, self._arena
+        a_body, d_body = self._attacker.body, self._defender.body
+        h = self.frame_time / self.substeps
+        min_gap = 2 * self.robot_radius
+        vmax = self.max_speed
+        circle2 = self.circle_radius**2
+        atx, aty = att_target
+        dtx, dty = def_target
+        for frame in range(1, self.frames_per_decision + 1):
+            for _ in range(self.substeps):
+                ap, av, dp, dv = a_body.position, a_body.velocity, d_body.position, d_body.velocity
+                a_body.velocity = nav.command(ap.x, ap.y, av.x, av.y, atx, aty, h, ((dp.x, dp.y),))
+                d_body.velocity = nav.command(dp.x, dp.y, dv.x, dv.y, dtx, dty, h, ((ap.x, ap.y),))
+                space.step(h)
+                separate_discs(a_body, d_body, min_gap)
+                confine(a_body, arena)
+                confine(d_body, arena)
+                _cap_speed(a_body, vmax)
+                _cap_speed(d_body, vmax)
+            ap, av, dp, dv = a_body.position, a_body.velocity, d_body.position, d_body.velocity
+            self._history.push((ap.x, ap.y, av.x, av.y, dp.x, dp.y, dv.x, dv.y))
+            if ap.x * ap.x + ap.y * ap.y < circle2:
+                return True, frame
+        return False, self.frames_per_decision
+
+    # -- observations -------------------------------------------------------------------------------
+    def _observe_all(self) -> dict[str, np.ndarray]:
+        now, old = self._history.latest, self._history.delayed
+        # Each agent: its own state now, the opponent's as it was `latency` ago.
+        attacker_view = now[:4] + old[4:]
+        defender_view = old[:4] + now[4:]
+        if self.obs_mode == "global":
+            return {
+                ATTACKER: np.array(attacker_view, dtype=np.float32),
+                DEFENDER: np.array(defender_view, dtype=np.float32),
+            }
+        return {ATTACKER: _rotated(attacker_view), DEFENDER: _rotated(defender_view)}
+
+    def state(self) -> np.ndarray:
+        """The current global state ``[ax, ay, avx, avy, dx, dy, dvx, dvy]``, without latency."""
+        return np.array(self._history.latest, dtype=np.float32)
+
+    # -- rendering ----------------------------------------------------------------------------------
+    def _record_trails(self) -> None:
+        now = self._history.latest
+        self._trails[ATTACKER].append((now[0], now[1]))
+        self._trails[DEFENDER].append((now[4], now[5]))
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            return None
+        if not self._trails:
+            raise ValueError(f"{self.metadata['name']}: render() called before reset()")
+        if self._renderer is None:
+            from marl_envs.core.rendering import Renderer
+
+            self._renderer = Renderer(
+                self.field,
+                self.render_mode,
+                pixels_per_metre=120,
+                fps=self.render_fps,
+                caption="reach_circle_v0",
+            )
+        r = self._renderer
+        r.clear(COLOURS["background"])
+        r.rect(self.field, COLOURS["wall"], width_m=0.03)
+        r.disc(0.0, 0.0, self.circle_radius, COLOURS["circle"])
+        now = self._history.latest
+        ax, ay = now[0], now[1]
+        # The action line with its seven points, as the attacker sees it now.
+        ends = [action_point(ax, ay, s) for s in (-1.0, 1.0)]
+        r.line(ends[0], ends[1], COLOURS["target"], width_m=0.008)
+        for k in range(NUM_POINTS):
+            px, py = action_point(ax, ay, (k - CENTRE_POINT) / CENTRE_POINT)
+            r.disc(px, py, 0.02, COLOURS["target"])
+        for agent, (x, y, vx, vy) in ((ATTACKER, now[:4]), (DEFENDER, now[4:])):
+            r.polyline(self._trails[agent], COLOURS[agent], width_m=0.015)
+            r.disc(x, y, self.robot_radius, COLOURS[agent])
+            r.arrow((x, y), (0.25 * vx, 0.25 * vy), COLOURS["target"])
+            if agent in self._targets:
+                tx, ty = self._targets[agent]
+                r.disc(tx, ty, 0.035, COLOURS[agent], width_m=0.01)
+        return r.finish()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def _rotated(view: WorldFrame) -> np.ndarray:
+    """The 7-value observation: the world turned so that the attacker lies on the positive x axis."""
+    ax, ay, avx, avy, dx, dy, dvx, dvy = view
+    d = math.hypot(ax, ay)
+    if d > 0.0:
+        c, s = ax / d, ay / d
+    else:
+        c, s = 1.0, 0.0
+    return np.array(
+        (
+            d,
+            c * avx + s * avy,
+            c * avy - s * avx,
+            c * dx + s * dy,
+            c * dy - s * dx,
+            c * dvx + s * dvy,
+            c * dvy - s * dvx,
+        ),
+        dtype=np.float32,
+    )
+
+
+def _cap_speed(body: Any, vmax: float) -> None:
+    # Contacts can hand a robot a little of its opponent's momentum; the motors cannot exceed vmax.
+    v = body.velocity
+    speed2 = v.x * v.x + v.y * v.y
+    if speed2 > vmax * vmax:
+        scale = vmax / math.sqrt(speed2)
+        body.velocity = (v.x * scale, v.y * scale)
+
+
+def _check_count(name: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def parallel_env(**kwargs: Any) -> ReachCircleEnv:
+    """The PettingZoo ``ParallelEnv`` (see :class:`ReachCircleEnv` for the keyword arguments)."""
+    return ReachCircleEnv(**kwargs)
+
+
+raw_env = parallel_env
+
+
+def env(**kwargs: Any):
+    """The AEC form of the env, through PettingZoo's parallel-to-AEC conversion."""
+    return parallel_to_aec(parallel_env(**kwargs))

@@ -1,0 +1,5 @@
+"""``reach_circle_v0``: the attacker/defender circle task (see :class:`ReachCircleEnv`)."""
+
+from marl_envs.reach_circle.env import ReachCircleEnv, env, parallel_env, raw_env
+
+__all__ = ["ReachCircleEnv", "env", "parallel_env", "raw_env"]
