@@ -75,14 +75,10 @@ class Renderer:
 
     def disc(self, x: float, y: float, radius: float, color: Color, width_m: float = 0.0) -> None:
         r = max(1, round(radius * self.scale))
-        self._pg.draw.circle(
-            self._surface, color, self.to_pixels(x, y), r, self._px_width(width_m) if width_m else 0
-        )
+        self._pg.draw.circle(self._surface, color, self.to_pixels(x, y), r, self._px_width(width_m) if width_m else 0)
 
     def line(self, start: Sequence[float], end: Sequence[float], color: Color, width_m: float = 0.01) -> None:
-        self._pg.draw.line(
-            self._surface, color, self.to_pixels(*start), self.to_pixels(*end), self._px_width(width_m)
-        )
+        self._pg.draw.line(self._surface, color, self.to_pixels(*start), self.to_pixels(*end), self._px_width(width_m))
 
     def polyline(self, points: Iterable[Sequence[float]], color: Color, width_m: float = 0.01) -> None:
         pixels = [self.to_pixels(*p) for p in points]
@@ -92,9 +88,7 @@ class Renderer:
     def polygon(self, points: Iterable[Sequence[float]], color: Color) -> None:
         self._pg.draw.polygon(self._surface, color, [self.to_pixels(*p) for p in points])
 
-    def arrow(
-        self, start: Sequence[float], vector: Sequence[float], color: Color, width_m: float = 0.015
-    ) -> None:
+    def arrow(self, start: Sequence[float], vector: Sequence[float], color: Color, width_m: float = 0.015) -> None:
         """A line from ``start`` along ``vector`` (metres) with a small head at its end."""
         sx, sy = start
         vx, vy = vector

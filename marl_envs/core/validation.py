@@ -20,8 +20,7 @@ def check_step_agents(env_name: str, live_agents: list[str], actions: Any) -> No
         )
     if not isinstance(actions, Mapping):
         raise TypeError(
-            f"{env_name}: step() takes a dict {{agent: action}} for agents {live_agents}, "
-            f"got {type(actions).__name__}"
+            f"{env_name}: step() takes a dict {{agent: action}} for agents {live_agents}, got {type(actions).__name__}"
         )
     missing = [a for a in live_agents if a not in actions]
     unknown = [a for a in actions if a not in live_agents]
@@ -31,25 +30,20 @@ def check_step_agents(env_name: str, live_agents: list[str], actions: Any) -> No
             parts.append(f"missing actions for {missing}")
         if unknown:
             parts.append(f"actions for unknown or finished agents {unknown}")
-        raise ValueError(
-            f"{env_name}: step() {' and '.join(parts)}; expected exactly the agents {live_agents}"
-        )
+        raise ValueError(f"{env_name}: step() {' and '.join(parts)}; expected exactly the agents {live_agents}")
 
 
 def discrete_action(agent: str, action: Any, n: int) -> int:
     """``action`` as a Python int in ``0..n-1``, or a clear error."""
     if isinstance(action, np.ndarray):
         if action.shape != ():
-            raise ValueError(
-                f"action for {agent!r} has shape {action.shape}; expected a scalar in 0..{n - 1}"
-            )
+            raise ValueError(f"action for {agent!r} has shape {action.shape}; expected a scalar in 0..{n - 1}")
         action = action.item()
     if isinstance(action, bool) or not isinstance(action, int | np.integer):
         if isinstance(action, float | np.floating) and not math.isfinite(action):
             raise ValueError(f"action for {agent!r} is {action!r}; expected an integer in 0..{n - 1}")
         raise TypeError(
-            f"action for {agent!r} is {action!r} of type {type(action).__name__}; "
-            f"expected an integer in 0..{n - 1}"
+            f"action for {agent!r} is {action!r} of type {type(action).__name__}; expected an integer in 0..{n - 1}"
         )
     value = int(action)
     if not 0 <= value < n:
@@ -62,9 +56,7 @@ def box_action(agent: str, action: Any, space: spaces.Box) -> np.ndarray:
     try:
         value = np.asarray(action, dtype=np.float64)
     except (TypeError, ValueError) as err:
-        raise TypeError(
-            f"action for {agent!r} is {action!r}; expected a float array of shape {space.shape}"
-        ) from err
+        raise TypeError(f"action for {agent!r} is {action!r}; expected a float array of shape {space.shape}") from err
     if value.shape != space.shape:
         raise ValueError(
             f"action for {agent!r} has shape {value.shape} ({action!r}); expected shape {space.shape} "

@@ -187,9 +187,7 @@ class ReachCircleEnv(ParallelEnv):
         self.frame_time = 1.0 / self.frame_rate  # seconds per vision frame
         self.decision_period = self.frames_per_decision * self.frame_time  # seconds per env step
         self.latency = validation.check_non_negative("latency", latency)
-        self.latency_frames = validation.check_multiple(
-            "latency", self.latency, self.frame_time, "frame time"
-        )
+        self.latency_frames = validation.check_multiple("latency", self.latency, self.frame_time, "frame time")
         self.start_distance = validation.check_positive("start_distance", start_distance)
         start_radius = self.start_distance + self.circle_radius
         room = min(width, height) / 2 - self.robot_radius
@@ -214,9 +212,7 @@ class ReachCircleEnv(ParallelEnv):
             validation.check_choice("render_mode", render_mode, self.metadata["render_modes"])
         self.render_mode = render_mode
         self.render_fps = (
-            1.0 / self.decision_period
-            if render_fps is None
-            else validation.check_positive("render_fps", render_fps)
+            1.0 / self.decision_period if render_fps is None else validation.check_positive("render_fps", render_fps)
         )
 
         self.possible_agents = [ATTACKER, DEFENDER]
@@ -226,9 +222,7 @@ class ReachCircleEnv(ParallelEnv):
             self.max_speed, self.max_accel, clearance=2 * self.robot_radius + self.margin
         )
         self._action_spaces = {
-            agent: spaces.Box(-1.0, 1.0, (1,), np.float32)
-            if continuous_actions
-            else spaces.Discrete(NUM_POINTS)
+            agent: spaces.Box(-1.0, 1.0, (1,), np.float32) if continuous_actions else spaces.Discrete(NUM_POINTS)
             for agent in self.possible_agents
         }
         observation_space = self._make_observation_space()
