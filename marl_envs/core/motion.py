@@ -47,33 +47,15 @@ class HolonomicNavigator:
     ) -> tuple[float, float]:
         """The direction to move in (not normalised): straight at the target or along a tangent."""
         dx, dy = tx - px, ty - py
-        seg2 = dx * dx + dy * dy
-        r = self.clearance
-        r2 = r * r
-        best = None  # (distance along the path, obstacle) of the first obstacle that blocks the path
+        r2 = self.clearance * self.clearance
+        first = None  # (fraction along the path, obstacle offset) of the first obstacle in the way
         for ox, oy in obstacles:
-            wx, wy = ox - px, oy - py
-            if (tx - ox) ** 2 + (ty - oy) ** 2 <= r2:
-                continue  # the target is inside the inflated disc: go straight, the robots meet
-            s = (wx * dx + wy * dy) / seg2 if seg2 > 0.0 else 0.0
-            s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
-            cx, cy = px + s * dx - ox, py + s * dy - oy
-            if cx * cx + cy * cy < r2 and (best is None or s < best[0]):
-                best = (s, wx, wy)
-        if best is None:
+            s = _blocking(px, py, dx, dy, tx, ty, ox, oy, r2)
+            if s is not None and (first is None or s < first[0]):
+                first = (s, ox - px, oy - py)
+        if first is None:
             return dx, dy
-        _, wx, wy = best
-        # Turn toward the side of the line robot -> obstacle on which the target lies.
-        side = 1.0 if wx * dy - wy * dx >= 0.0 else -1.0
-        dist2 = wx * wx + wy * wy
-        if dist2 <= r2:
-            # Already inside the inflated disc (the other robot came close): slide along its edge.
-            return -side * wy, side * wx
-        dist = math.sqrt(dist2)
-        sin_a = r / dist
-        cos_a = math.sqrt(1.0 - sin_a * sin_a)
-        ux, uy = wx / dist, wy / dist
-        return cos_a * ux - side * sin_a * uy, side * sin_a * ux + cos_a * uy
+        return _tangent(first[1], first[2], dx, dy, self.clearance)
 
     def command(
         self,
@@ -88,17 +70,81 @@ class HolonomicNavigator:
     ) -> tuple[float, float]:
         """The velocity command for one physics step of ``dt`` seconds toward target ``(tx, ty)``."""
         hx, hy = self.heading(px, py, tx, ty, obstacles)
-        norm = math.hypot(hx, hy)
+        return self._accelerate(px, py, vx, vy, tx, ty, hx, hy, dt)
+
+    def command_one(
+        self, px: float, py: float, vx: float, vy: float, tx: float, ty: float, dt: float, ox: float, oy: float
+    ) -> tuple[float, float]:
+        """:meth:`command` with exactly one obstacle at ``(ox, oy)``: the hot path of 1v1 tasks.
+
+        Same result as ``command(..., obstacles=[(ox, oy)])``; the blocking test is inlined because this
+        runs twice per physics step.
+        """
+        dx, dy = tx - px, ty - py
+        r = self.clearance
+        r2 = r * r
+        if (tx - ox) ** 2 + (ty - oy) ** 2 > r2:
+            seg2 = dx * dx + dy * dy
+            s = ((ox - px) * dx + (oy - py) * dy) / seg2 if seg2 > 0.0 else 0.0
+            s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
+            cx, cy = px + s * dx - ox, py + s * dy - oy
+            if cx * cx + cy * cy < r2:
+                hx, hy = _tangent(ox - px, oy - py, dx, dy, r)
+                return self._accelerate(px, py, vx, vy, tx, ty, hx, hy, dt)
+        return self._accelerate(px, py, vx, vy, tx, ty, dx, dy, dt)
+
+    def _accelerate(
+        self, px: float, py: float, vx: float, vy: float, tx: float, ty: float, hx: float, hy: float, dt: float
+    ) -> tuple[float, float]:
+        """Move the velocity toward speed-profile speed along ``(hx, hy)`` by at most ``max_accel * dt``."""
+        norm = math.sqrt(hx * hx + hy * hy)
         if norm > 1e-12:
-            speed = min(self.max_speed, math.sqrt(2.0 * self.max_accel * math.hypot(tx - px, ty - py)))
+            distance = math.sqrt((tx - px) ** 2 + (ty - py) ** 2)
+            speed = math.sqrt(2.0 * self.max_accel * distance)
+            if speed > self.max_speed:
+                speed = self.max_speed
             gain = speed / norm
-            desired_x, desired_y = hx * gain, hy * gain
+            dvx, dvy = hx * gain - vx, hy * gain - vy
         else:
-            desired_x = desired_y = 0.0
-        dvx, dvy = desired_x - vx, desired_y - vy
-        change = math.hypot(dvx, dvy)
+            dvx, dvy = -vx, -vy
+        change2 = dvx * dvx + dvy * dvy
         limit = self.max_accel * dt
-        if change > limit:
-            scale = limit / change
+        if change2 > limit * limit:
+            scale = limit / math.sqrt(change2)
             dvx, dvy = dvx * scale, dvy * scale
         return vx + dvx, vy + dvy
+
+
+def _blocking(
+    px: float, py: float, dx: float, dy: float, tx: float, ty: float, ox: float, oy: float, r2: float
+) -> float | None:
+    """Where along the segment p -> t (a fraction in [0, 1]) an obstacle blocks it, or None.
+
+    The segment is blocked when it passes within sqrt(r2) of the obstacle's centre, unless the target
+    itself lies inside that inflated disc (then the robot goes straight and the robots meet).
+    """
+    if (tx - ox) ** 2 + (ty - oy) ** 2 <= r2:
+        return None
+    seg2 = dx * dx + dy * dy
+    s = ((ox - px) * dx + (oy - py) * dy) / seg2 if seg2 > 0.0 else 0.0
+    s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
+    cx, cy = px + s * dx - ox, py + s * dy - oy
+    return s if cx * cx + cy * cy < r2 else None
+
+
+def _tangent(wx: float, wy: float, dx: float, dy: float, r: float) -> tuple[float, float]:
+    """The unit direction tangent to the disc of radius ``r`` at offset ``w``, on the target's side.
+
+    ``w`` is the obstacle's centre and ``d`` the target, both relative to the robot.
+    """
+    # Turn toward the side of the line robot -> obstacle on which the target lies.
+    side = 1.0 if wx * dy - wy * dx >= 0.0 else -1.0
+    dist2 = wx * wx + wy * wy
+    if dist2 <= r * r:
+        # Already inside the inflated disc (the other robot came close): slide along its edge.
+        return -side * wy, side * wx
+    dist = math.sqrt(dist2)
+    sin_a = r / dist
+    cos_a = math.sqrt(1.0 - sin_a * sin_a)
+    ux, uy = wx / dist, wy / dist
+    return cos_a * ux - side * sin_a * uy, side * sin_a * ux + cos_a * uy

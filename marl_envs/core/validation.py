@@ -13,6 +13,8 @@ from gymnasium import spaces
 
 def check_step_agents(env_name: str, live_agents: list[str], actions: Any) -> None:
     """Raise if ``actions`` is not a dict with exactly one entry per live agent."""
+    if type(actions) is dict and len(actions) == len(live_agents) and all(a in actions for a in live_agents):
+        return  # the common case, checked first because it runs on every step
     if not live_agents:
         raise ValueError(
             f"{env_name}: step() called with no live agents: call reset() first "
@@ -35,6 +37,8 @@ def check_step_agents(env_name: str, live_agents: list[str], actions: Any) -> No
 
 def discrete_action(agent: str, action: Any, n: int) -> int:
     """``action`` as a Python int in ``0..n-1``, or a clear error."""
+    if type(action) is int and 0 <= action < n:
+        return action  # the common case first: this runs for every agent on every step
     if isinstance(action, np.ndarray):
         if action.shape != ():
             raise ValueError(f"action for {agent!r} has shape {action.shape}; expected a scalar in 0..{n - 1}")

@@ -12,6 +12,11 @@ import pymunk
 
 from marl_envs.core.geometry import Field
 
+try:  # pymunk's own cffi handle: reading a body's state through it skips building Vec2d objects.
+    from pymunk._chipmunk import lib as _chipmunk
+except ImportError:  # pragma: no cover - a pymunk without it falls back to the public properties
+    _chipmunk = None
+
 # Contact slop in metres: pymunk's default (0.1) assumes pixel units and would let robots sink 10 cm.
 COLLISION_SLOP = 1e-3
 
@@ -22,15 +27,70 @@ def make_space(field: Field | None = None, *, wall_thickness: float = 0.05) -> p
     space.gravity = (0.0, 0.0)
     space.collision_slop = COLLISION_SLOP
     if field is not None:
-        # Segments are rounded by their radius: shift them outward so the inner face is the edge.
+        # The walls get a static body of their own (not space.static_body) so that a World can move
+        # them into its next space. Segments are rounded by their radius: shift them outward so the
+        # inner face is the edge. Elasticity and friction keep pymunk's default of 0.
+        walls_body = pymunk.Body(body_type=pymunk.Body.STATIC)
         r = wall_thickness
         x0, x1, y0, y1 = field.x_min - r, field.x_max + r, field.y_min - r, field.y_max + r
-        for a, b in (((x0, y0), (x1, y0)), ((x1, y0), (x1, y1)), ((x1, y1), (x0, y1)), ((x0, y1), (x0, y0))):
-            wall = pymunk.Segment(space.static_body, a, b, r)
-            wall.elasticity = 0.0
-            wall.friction = 0.0
-            space.add(wall)
+        corners = ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+        walls = [pymunk.Segment(walls_body, corners[i], corners[(i + 1) % 4], r) for i in range(4)]
+        space.add(walls_body, *walls)
     return space
+
+
+class World:
+    """The bodies of a task, moved into a brand-new pymunk space on every :meth:`rebuild`.
+
+    A fresh space per episode matters because pymunk keeps contact impulses between steps (hidden
+    state that would leak from one episode into the next). Building walls and discs anew costs more
+    than the rest of a short episode, so the shapes persist and only the space is new: a removed body
+    leaves its contacts behind in the old space.
+    """
+
+    def __init__(self, field: Field | None = None, *, wall_thickness: float = 0.05) -> None:
+        self.space = make_space(field, wall_thickness=wall_thickness)
+        self.robots: list[DiscRobot] = []
+        self.step = space_stepper(self.space)
+
+    def add_robot(self, radius: float, mass: float = 1.0, elasticity: float = 0.0, friction: float = 0.0) -> DiscRobot:
+        robot = DiscRobot(self.space, 0.0, 0.0, radius, mass=mass, elasticity=elasticity, friction=friction)
+        self.robots.append(robot)
+        return robot
+
+    def rebuild(self) -> pymunk.Space:
+        """Move every body and shape into a new space (robots at rest where they were) and return it."""
+        old = self.space
+        items = [*old.bodies, *old.shapes]
+        old.remove(*items)
+        space = pymunk.Space()
+        space.gravity = old.gravity
+        space.collision_slop = old.collision_slop
+        space.add(*items)
+        for robot in self.robots:
+            robot.body.velocity = (0.0, 0.0)
+        self.space = space
+        self.step = space_stepper(space)
+        return space
+
+
+def space_stepper(space: pymunk.Space):
+    """A function ``step(dt)`` advancing ``space``, the fastest way this pymunk offers (hot loops).
+
+    pymunk's ``Space.step`` wraps the C step with bookkeeping for shapes added or removed during a step
+    and for post-step callbacks; the tasks use neither, so the raw step is equivalent. Call
+    ``space.step`` once after adding bodies (it validates them), which :func:`make_space` users do by
+    stepping through this function only after construction.
+    """
+    if _chipmunk is None:
+        return space.step
+    handle, raw_step = space._space, _chipmunk.cpSpaceStep
+    space.step(0.0)  # let pymunk validate the bodies added so far, once
+
+    def step(dt: float) -> None:
+        raw_step(handle, dt)
+
+    return step
 
 
 class DiscRobot:
@@ -61,6 +121,13 @@ class DiscRobot:
         self.shape.friction = friction
         space.add(self.body, self.shape)
 
+    def place(self, x: float, y: float, angle: float | None = None) -> None:
+        """Put the robot at ``(x, y)`` at rest (and turn it to ``angle`` if given)."""
+        self.body.position = (x, y)
+        self.body.velocity = (0.0, 0.0)
+        if angle is not None:
+            self.body.angle = angle
+
     @property
     def position(self) -> tuple[float, float]:
         p = self.body.position
@@ -70,6 +137,40 @@ class DiscRobot:
     def velocity(self) -> tuple[float, float]:
         v = self.body.velocity
         return v.x, v.y
+
+    def state_reader(self):
+        """A function returning ``(x, y, vx, vy)``, the fastest way this pymunk offers (hot loops)."""
+        body = self.body
+        if _chipmunk is None:
+
+            def read() -> tuple[float, float, float, float]:
+                p, v = body.position, body.velocity
+                return p.x, p.y, v.x, v.y
+
+            return read
+        handle, get_p, get_v = body._body, _chipmunk.cpBodyGetPosition, _chipmunk.cpBodyGetVelocity
+
+        def read_raw() -> tuple[float, float, float, float]:
+            p, v = get_p(handle), get_v(handle)
+            return p.x, p.y, v.x, v.y
+
+        return read_raw
+
+    def velocity_writer(self):
+        """A function ``write(vx, vy)`` setting the body's velocity, the fastest way available."""
+        body = self.body
+        if _chipmunk is None:
+
+            def write(vx: float, vy: float) -> None:
+                body.velocity = (vx, vy)
+
+            return write
+        handle, set_v = body._body, _chipmunk.cpBodySetVelocity
+
+        def write_raw(vx: float, vy: float) -> None:
+            set_v(handle, (vx, vy))
+
+        return write_raw
 
     @property
     def angle(self) -> float:

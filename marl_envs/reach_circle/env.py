@@ -16,7 +16,7 @@ from marl_envs.core import validation
 from marl_envs.core.geometry import Field
 from marl_envs.core.latency import DelayLine
 from marl_envs.core.motion import HolonomicNavigator
-from marl_envs.core.world import DiscRobot, confine, make_space, separate_discs
+from marl_envs.core.world import World, confine, separate_discs
 
 ATTACKER, DEFENDER = "attacker", "defender"
 NUM_POINTS = 7  # the discrete action's points on the action line
@@ -230,6 +230,11 @@ class ReachCircleEnv(ParallelEnv):
         self.state_space = self._global_space()
         self.np_random, _ = seeding.np_random(None)
         self._history: DelayLine[WorldFrame] = DelayLine(self.latency_frames)
+        self._world = World(self.field)
+        self._attacker = self._world.add_robot(self.robot_radius)
+        self._defender = self._world.add_robot(self.robot_radius)
+        self._read_attacker, self._write_attacker = self._attacker.state_reader(), self._attacker.velocity_writer()
+        self._read_defender, self._write_defender = self._defender.state_reader(), self._defender.velocity_writer()
         self._renderer = None
         self._trails: dict[str, deque[tuple[float, float]]] = {}
         self._targets: dict[str, tuple[float, float]] = {}
@@ -266,9 +271,9 @@ class ReachCircleEnv(ParallelEnv):
         angle = self.np_random.uniform(-math.pi, math.pi)
         radius = self.start_distance + self.circle_radius
         ax, ay = radius * math.cos(angle), radius * math.sin(angle)
-        self._space = make_space(self.field)
-        self._attacker = DiscRobot(self._space, ax, ay, self.robot_radius)
-        self._defender = DiscRobot(self._space, ax / 2, ay / 2, self.robot_radius)
+        self._world.rebuild()
+        self._attacker.place(ax, ay)
+        self._defender.place(ax / 2, ay / 2)
         self._history.reset((ax, ay, 0.0, 0.0, ax / 2, ay / 2, 0.0, 0.0))
         self._steps = 0
         self._time = 0.0
@@ -320,31 +325,53 @@ class ReachCircleEnv(ParallelEnv):
         return (validation.discrete_action(agent, action, NUM_POINTS) - CENTRE_POINT) / CENTRE_POINT
 
     def _simulate(self, att_target: tuple[float, float], def_target: tuple[float, float]) -> tuple[bool, int]:
-        """Run one decision period; returns (attacker reached the circle, frames simulated)."""
-        space, nav, arena = self._space, self._navigator, self._arena
-        a_body, d_body = self._attacker.body, self._defender.body
+        """Run one decision period; returns (attacker reached the circle, frames simulated).
+
+        The hot loop of the env: state is read from pymunk once per physics step as plain floats, and
+        the overlap/wall/speed projections only touch pymunk when a limit is actually violated.
+        """
+        step_space, steer = self._world.step, self._navigator.command_one
+        read_a, read_d = self._read_attacker, self._read_defender
+        write_a, write_d = self._write_attacker, self._write_defender
         h = self.frame_time / self.substeps
-        min_gap = 2 * self.robot_radius
-        vmax = self.max_speed
+        gap2 = (2 * self.robot_radius) ** 2
+        vmax2 = self.max_speed**2
+        arena = self._arena
+        x_lo, x_hi, y_lo, y_hi = arena.x_min, arena.x_max, arena.y_min, arena.y_max
         circle2 = self.circle_radius**2
         atx, aty = att_target
         dtx, dty = def_target
+        ax, ay, avx, avy = read_a()
+        dx, dy, dvx, dvy = read_d()
         for frame in range(1, self.frames_per_decision + 1):
             for _ in range(self.substeps):
-                ap, av, dp, dv = a_body.position, a_body.velocity, d_body.position, d_body.velocity
-                a_body.velocity = nav.command(ap.x, ap.y, av.x, av.y, atx, aty, h, ((dp.x, dp.y),))
-                d_body.velocity = nav.command(dp.x, dp.y, dv.x, dv.y, dtx, dty, h, ((ap.x, ap.y),))
-                space.step(h)
-                separate_discs(a_body, d_body, min_gap)
-                confine(a_body, arena)
-                confine(d_body, arena)
-                _cap_speed(a_body, vmax)
-                _cap_speed(d_body, vmax)
-            ap, av, dp, dv = a_body.position, a_body.velocity, d_body.position, d_body.velocity
-            self._history.push((ap.x, ap.y, av.x, av.y, dp.x, dp.y, dv.x, dv.y))
-            if ap.x * ap.x + ap.y * ap.y < circle2:
+                write_a(*steer(ax, ay, avx, avy, atx, aty, h, dx, dy))
+                write_d(*steer(dx, dy, dvx, dvy, dtx, dty, h, ax, ay))
+                step_space(h)
+                ax, ay, avx, avy = read_a()
+                dx, dy, dvx, dvy = read_d()
+                if (
+                    (dx - ax) ** 2 + (dy - ay) ** 2 < gap2
+                    or not (x_lo <= ax <= x_hi and y_lo <= ay <= y_hi and x_lo <= dx <= x_hi and y_lo <= dy <= y_hi)
+                    or avx * avx + avy * avy > vmax2
+                    or dvx * dvx + dvy * dvy > vmax2
+                ):
+                    self._project()
+                    ax, ay, avx, avy = read_a()
+                    dx, dy, dvx, dvy = read_d()
+            self._history.push((ax, ay, avx, avy, dx, dy, dvx, dvy))
+            if ax * ax + ay * ay < circle2:
                 return True, frame
         return False, self.frames_per_decision
+
+    def _project(self) -> None:
+        """Undo what pymunk's soft contacts allow: overlap, sinking into walls, speed above the limit."""
+        a_body, d_body = self._attacker.body, self._defender.body
+        separate_discs(a_body, d_body, 2 * self.robot_radius)
+        confine(a_body, self._arena)
+        confine(d_body, self._arena)
+        _cap_speed(a_body, self.max_speed)
+        _cap_speed(d_body, self.max_speed)
 
     # -- observations -------------------------------------------------------------------------------
     def _observe_all(self) -> dict[str, np.ndarray]:
