@@ -10,12 +10,8 @@ import math
 
 import pymunk
 
+from marl_envs.core import pymunk_fast
 from marl_envs.core.geometry import Field
-
-try:  # pymunk's own cffi handle: reading a body's state through it skips building Vec2d objects.
-    from pymunk._chipmunk import lib as _chipmunk
-except ImportError:  # pragma: no cover - a pymunk without it falls back to the public properties
-    _chipmunk = None
 
 # Contact slop in metres: pymunk's default (0.1) assumes pixel units and would let robots sink 10 cm.
 COLLISION_SLOP = 1e-3
@@ -75,17 +71,14 @@ class World:
 
 
 def space_stepper(space: pymunk.Space):
-    """A function ``step(dt)`` advancing ``space``, the fastest way this pymunk offers (hot loops).
+    """A function ``step(dt)`` advancing ``space`` through :mod:`~marl_envs.core.pymunk_fast` (hot loops).
 
-    pymunk's ``Space.step`` wraps the C step with bookkeeping for shapes added or removed during a step
-    and for post-step callbacks; the tasks use neither, so the raw step is equivalent. Call
-    ``space.step`` once after adding bodies (it validates them), which :func:`make_space` users do by
-    stepping through this function only after construction.
+    The raw step skips pymunk's bookkeeping for bodies added or removed during a step and for post-step
+    callbacks, which the tasks do not use. ``space.step(0.0)`` first lets pymunk validate the bodies
+    added so far, once.
     """
-    if _chipmunk is None:
-        return space.step
-    handle, raw_step = space._space, _chipmunk.cpSpaceStep
-    space.step(0.0)  # let pymunk validate the bodies added so far, once
+    space.step(0.0)
+    handle, raw_step = pymunk_fast.raw_space(space), pymunk_fast.step
 
     def step(dt: float) -> None:
         raw_step(handle, dt)
@@ -139,42 +132,23 @@ class DiscRobot:
         return v.x, v.y
 
     def state_reader(self):
-        """A function returning ``(x, y, vx, vy)``, the fastest way this pymunk offers (hot loops)."""
-        body = self.body
-        if _chipmunk is None:
+        """A function returning ``(x, y, vx, vy)`` through :mod:`~marl_envs.core.pymunk_fast` (hot loops)."""
+        handle, get_p, get_v = pymunk_fast.raw_body(self.body), pymunk_fast.get_position, pymunk_fast.get_velocity
 
-            def read() -> tuple[float, float, float, float]:
-                p, v = body.position, body.velocity
-                return p.x, p.y, v.x, v.y
-
-            return read
-        handle, get_p, get_v = body._body, _chipmunk.cpBodyGetPosition, _chipmunk.cpBodyGetVelocity
-
-        def read_raw() -> tuple[float, float, float, float]:
+        def read() -> tuple[float, float, float, float]:
             p, v = get_p(handle), get_v(handle)
             return p.x, p.y, v.x, v.y
 
-        return read_raw
+        return read
 
     def velocity_writer(self):
-        """A function ``write(vx, vy)`` setting the body's velocity, the fastest way available."""
-        body = self.body
-        if _chipmunk is None:
+        """A function ``write(vx, vy)`` setting the body's velocity through :mod:`~marl_envs.core.pymunk_fast`."""
+        handle, set_v = pymunk_fast.raw_body(self.body), pymunk_fast.set_velocity
 
-            def write(vx: float, vy: float) -> None:
-                body.velocity = (vx, vy)
-
-            return write
-        handle, set_v = body._body, _chipmunk.cpBodySetVelocity
-
-        def write_raw(vx: float, vy: float) -> None:
+        def write(vx: float, vy: float) -> None:
             set_v(handle, (vx, vy))
 
-        return write_raw
-
-    @property
-    def angle(self) -> float:
-        return self.body.angle
+        return write
 
 
 def separate_discs(a: pymunk.Body, b: pymunk.Body, min_distance: float) -> bool:
