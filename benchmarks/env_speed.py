@@ -93,7 +93,94 @@ def mpe_simple_push_steps_per_second(seconds: float) -> float:
     return steps / elapsed
 
 
+# -- free kick vs VMAS football 2v2 and mpe2 simple_tag --------------------------------------------
+class PeerUnavailableError(Exception):
+    """A peer that cannot run here (not installed, or failing to start): reported, never faked."""
+
+
+def free_kick_game_seconds_per_second(seconds: float) -> float:
+    """Simulated game seconds per wall second of one free_kick_v0 env (1 s per step; the step that ends
+    an episode counts only the physics it ran, ``infos[agent]["dt"]``)."""
+    from marl_envs import free_kick_v0
+
+    env = free_kick_v0.parallel_env()
+    rng = np.random.default_rng(0)
+    env.reset(seed=0)
+    samplers = {agent: _sampler(env.action_space(agent), rng) for agent in env.possible_agents}
+    game_seconds = 0.0
+    start = time.perf_counter()
+    deadline = start + seconds
+    while True:
+        for _ in range(100):
+            _, _, _, _, infos = env.step({agent: samplers[agent]() for agent in env.agents})
+            game_seconds += infos["attacker_0"]["dt"]
+            if not env.agents:
+                env.reset()
+        if time.perf_counter() >= deadline:
+            return game_seconds / (time.perf_counter() - start)
+
+
+VMAS_ENVS = 256  # batched envs, as the issue specifies
+
+
+def vmas_football_game_seconds_per_second(seconds: float) -> float:
+    """VMAS ``football`` at 2 vs 2 (two learning blue agents, VMAS's scripted red AI), ``VMAS_ENVS`` envs
+    batched on the CPU with one torch thread. Game seconds = steps x envs x ``world.dt`` (0.1 s). Envs are
+    not reset after a goal: VMAS keeps simulating them, so every step is still that much game time."""
+    try:
+        import torch
+        import vmas
+    except ImportError as err:
+        raise PeerUnavailableError(f"vmas is not installed ({err}); pip install vmas") from err
+    torch.set_num_threads(1)
+    env = vmas.make_env(
+        "football",
+        num_envs=VMAS_ENVS,
+        device="cpu",
+        continuous_actions=True,
+        seed=0,
+        n_blue_agents=2,
+        n_red_agents=2,
+        ai_red_agents=True,
+        ai_blue_agents=False,
+    )
+    env.reset()
+    generator = torch.Generator().manual_seed(0)
+    block = 64  # pre-drawn action blocks, like _sampler's, so sampling costs almost nothing
+    draws = [
+        [torch.rand(VMAS_ENVS, env.get_agent_action_size(agent), generator=generator) * 2 - 1 for agent in env.agents]
+        for _ in range(block)
+    ]
+    steps = 0
+    start = time.perf_counter()
+    deadline = start + seconds
+    while time.perf_counter() < deadline:
+        env.step(draws[steps % block])
+        steps += 1
+    return steps * VMAS_ENVS * env.world.dt / (time.perf_counter() - start)
+
+
+def mpe_simple_tag_game_seconds_per_second(seconds: float) -> float:
+    """mpe2 ``simple_tag_v3`` (its default 3 adversaries, 1 good agent, 2 obstacles), one env; each step
+    is 0.1 s of MPE time (``dt``)."""
+    from mpe2 import simple_tag_v3
+
+    env = simple_tag_v3.parallel_env(max_cycles=25)
+    steps, elapsed = run_parallel_env(env, seconds)
+    return steps * env.unwrapped.world.dt / elapsed
+
+
 COMPARISONS: dict[str, Comparison] = {
+    "free_kick": Comparison(
+        name="free_kick_v0 vs VMAS football 2v2 (256 CPU envs) and mpe2 simple_tag_v3",
+        metric="simulated game seconds per wall second (random actions, one core)",
+        ours=("free_kick_v0 (1 env)", free_kick_game_seconds_per_second),
+        peers=[
+            (f"VMAS football 2v2 ({VMAS_ENVS} envs)", vmas_football_game_seconds_per_second),
+            ("mpe2 simple_tag_v3 (1 env)", mpe_simple_tag_game_seconds_per_second),
+        ],
+        target=2.0,
+    ),
     "circle": Comparison(
         name="reach_circle_v0 vs mpe2 simple_push_v3",
         metric="env steps per second (random actions, one env, one core)",
@@ -105,23 +192,36 @@ COMPARISONS: dict[str, Comparison] = {
 
 
 def measure(comparison: Comparison, seconds: float, rounds: int) -> dict:
-    """Alternate ours and the peers for ``rounds`` rounds; the median of each is its figure."""
+    """Alternate ours and the peers for ``rounds`` rounds; the median of each is its figure.
+
+    A peer that raises :class:`PeerUnavailableError` is reported as skipped (its figure and ratio are None).
+    """
     sides = [comparison.ours, *comparison.peers]
     samples: dict[str, list[float]] = {label: [] for label, _ in sides}
+    skipped: dict[str, str] = {}
     for _ in range(rounds):
         for label, fn in sides:
-            samples[label].append(fn(seconds / rounds))
-    figures = {label: statistics.median(values) for label, values in samples.items()}
+            if label in skipped:
+                continue
+            try:
+                samples[label].append(fn(seconds / rounds))
+            except PeerUnavailableError as reason:
+                skipped[label] = str(reason)
+    figures = {label: statistics.median(values) if values else None for label, values in samples.items()}
     ours_label = comparison.ours[0]
-    ratios = {label: figures[ours_label] / figures[label] for label, _ in comparison.peers}
+    ratios = {
+        label: None if figures[label] is None else figures[ours_label] / figures[label] for label, _ in comparison.peers
+    }
+    first_ratio = ratios[comparison.peers[0][0]]
     return {
         "name": comparison.name,
         "metric": comparison.metric,
         "figures": figures,
         "samples": samples,
         "ratio_vs": ratios,
+        "skipped": skipped,
         "target": comparison.target,
-        "meets_target": ratios[comparison.peers[0][0]] >= comparison.target,
+        "meets_target": None if first_ratio is None else first_ratio >= comparison.target,
     }
 
 
@@ -142,9 +242,14 @@ def main(argv: list[str] | None = None) -> int:
         results[name] = result
         print(f"{result['name']}  [{result['metric']}]")
         for label, value in result["figures"].items():
-            print(f"  {label:32s} {value:12,.0f}")
-        for label, ratio in result["ratio_vs"].items():
-            print(f"  ratio vs {label}: {ratio:.2f}x (target {result['target']:g}x)")
+            if value is None:
+                print(f"  {label:32s}      skipped: {result['skipped'][label]}")
+            else:
+                print(f"  {label:32s} {value:12,.0f}")
+        for i, (label, ratio) in enumerate(result["ratio_vs"].items()):
+            if ratio is not None:
+                target = f" (target {result['target']:g}x)" if i == 0 else ""
+                print(f"  ratio vs {label}: {ratio:.2f}x{target}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(results, fh, indent=2)

@@ -1,0 +1,82 @@
+"""Direct calls into pymunk's C functions, for the few operations inside physics loops.
+
+pymunk's public properties wrap each C call in Python: a ``Vec2d`` is built for every read, every
+write goes through a typing hook, and ``Space.step`` does bookkeeping for bodies added or removed
+during the step and for post-step callbacks. For a task that steps a handful of bodies 50 times per
+env step, that layer costs three to four times the C calls themselves. The functions here are the
+same C functions pymunk calls (through its cffi module), taking raw handles from :func:`raw_space`
+and :func:`raw_body`.
+
+They are only valid where the skipped bookkeeping has nothing to do: no bodies or shapes added or
+removed while stepping and no post-step callbacks (collision handlers are fine: Chipmunk calls
+them from C). Readings have ``.x`` and ``.y`` like a ``Vec2d``. If pymunk's internals ever change,
+the fallbacks below use the public API with the same signatures, only slower.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pymunk
+
+try:
+    from pymunk._chipmunk import lib as _lib
+
+    _probe_space = pymunk.Space()
+    _probe_body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+    _FAST = hasattr(_probe_space, "_space") and hasattr(_probe_body, "_body")
+    del _probe_space, _probe_body
+except ImportError:  # pragma: no cover - depends on pymunk's layout
+    _FAST = False
+
+if _FAST:
+
+    def raw_space(space: pymunk.Space) -> Any:
+        """The handle the functions below take for ``space``."""
+        return space._space
+
+    def raw_body(body: pymunk.Body) -> Any:
+        """The handle the functions below take for ``body``."""
+        return body._body
+
+    step = _lib.cpSpaceStep  # step(raw_space, dt)
+    get_position = _lib.cpBodyGetPosition  # get_position(raw_body) -> .x, .y
+    set_position = _lib.cpBodySetPosition  # set_position(raw_body, (x, y))
+    get_velocity = _lib.cpBodyGetVelocity
+    set_velocity = _lib.cpBodySetVelocity
+    get_angle = _lib.cpBodyGetAngle
+    set_angular_velocity = _lib.cpBodySetAngularVelocity
+
+else:  # pragma: no cover - the public API, same signatures
+
+    def raw_space(space: pymunk.Space) -> Any:
+        return space
+
+    def raw_body(body: pymunk.Body) -> Any:
+        return body
+
+    def step(space: pymunk.Space, dt: float) -> None:
+        space.step(dt)
+
+    def get_position(body: pymunk.Body) -> pymunk.Vec2d:
+        return body.position
+
+    def set_position(body: pymunk.Body, position: tuple[float, float]) -> None:
+        body.position = position
+
+    def get_velocity(body: pymunk.Body) -> pymunk.Vec2d:
+        return body.velocity
+
+    def set_velocity(body: pymunk.Body, velocity: tuple[float, float]) -> None:
+        body.velocity = velocity
+
+    def get_angle(body: pymunk.Body) -> float:
+        return body.angle
+
+    def set_angular_velocity(body: pymunk.Body, rate: float) -> None:
+        body.angular_velocity = rate
+
+
+def is_fast() -> bool:
+    """True when the direct C calls are in use (False: the public-API fallbacks)."""
+    return _FAST
