@@ -1,0 +1,56 @@
+"""``marl evaluate``: play fixed policies of a run for N episodes and report their returns."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from agents.evaluation import evaluate, policy_config
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "evaluate",
+        help="evaluate a run's learned policies (or random ones) over N episodes",
+        description=(
+            "Load every learner of RUN_DIR at a checkpoint (default: the newest), freeze it, play N seeded "
+            "episodes without learning and print the mean and standard deviation of each agent's discounted "
+            "return (and outcome counts where the env reports them). --random replaces learners by the "
+            "uniform random policy: e.g. --random defender is the paper's 'L v R'."
+        ),
+        epilog="example:  marl evaluate runs/grawolf_reach_circle --random defender --episodes 1000",
+    )
+    parser.add_argument("run_dir", help="a run directory written by marl train")
+    parser.add_argument("--checkpoint", help="episode number or checkpoint file (default: the newest)")
+    parser.add_argument("--random", nargs="+", default=[], metavar="NAME", help="learners or agents to play randomly")
+    parser.add_argument("--episodes", type=int, default=1000, help="episodes (default 1000)")
+    parser.add_argument("--seed", type=int, default=2_000_000, help="episode k is reset with SEED + k")
+    parser.add_argument("--json", dest="json_out", help="also write the result as JSON to this file")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    config, path = policy_config(args.run_dir, args.checkpoint, random=args.random)
+    summary = evaluate(config, args.episodes, args.seed)
+    summary["checkpoint"] = str(path)
+    summary["random"] = list(args.random)
+    print(format_summary(summary))
+    if args.json_out:
+        Path(args.json_out).write_text(json.dumps(summary, indent=1))
+    return 0
+
+
+def format_summary(summary: dict) -> str:
+    lines = [f"{summary['episodes']} episodes, mean length {summary.get('time/mean', float('nan')):.2f}"]
+    agents = sorted({k.split("/")[1] for k in summary if k.startswith("discounted/")})
+    for agent in agents:
+        discounted = f"{summary[f'discounted/{agent}/mean']:+.4f} ± {summary[f'discounted/{agent}/std']:.4f}"
+        lines.append(
+            f"  {agent}: discounted {discounted}"
+            f", return {summary[f'return/{agent}/mean']:+.4f} ± {summary[f'return/{agent}/std']:.4f}"
+        )
+    outcomes = {k.split("/", 1)[1]: v for k, v in summary.items() if k.startswith("outcome/")}
+    if outcomes:
+        lines.append("  outcomes: " + ", ".join(f"{k} {v}" for k, v in outcomes.items()))
+    return "\n".join(lines)

@@ -1,0 +1,28 @@
+"""``marl plot``: learning-curve plots of a run directory."""
+
+from __future__ import annotations
+
+import argparse
+
+from agents.plots import plot_run
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "plot",
+        help="plot a run's learning curves into RUN_DIR/plots",
+        description=(
+            "Write RUN_DIR/plots/learning_curve.png (each agent's discounted return, a moving average over "
+            "training episodes, with the evaluations as points) and, for learners that log update shares "
+            "(GraWoLF's winning-rate share), RUN_DIR/plots/learner_stats.png. Needs matplotlib."
+        ),
+    )
+    parser.add_argument("run_dir", help="a run directory written by marl train")
+    parser.add_argument("--window", type=int, default=100, help="moving-average window in episodes (default 100)")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    for path in plot_run(args.run_dir, args.window):
+        print(f"wrote {path}")
+    return 0

@@ -1,0 +1,37 @@
+"""``marl reproduce EXPERIMENT``: run a paper's evaluation protocol end to end."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+
+# Experiment name -> module with add_arguments(parser) and run_from_args(args).
+EXPERIMENTS = {
+    "grawolf": (
+        "agents.reproduce_grawolf",
+        "GraWoLF on reach_circle_v0: wolf/slow/fast x 9 seeds, v random and challengers (Bowling & Veloso 2003)",
+    ),
+    "ddpg": (
+        "agents.ddpg.reproduce",
+        "DDPG IL and JAL on free_kick_v0 over seeds with validation (the free-kick paper), on a config's budget",
+    ),
+}
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "reproduce",
+        help="run a paper's evaluation protocol (grawolf)",
+        description="Run a paper's whole protocol (training, evaluations, tables, figures) over the local cores.",
+    )
+    experiments = parser.add_subparsers(dest="experiment", metavar="EXPERIMENT")
+    experiments.required = True
+    for name, (module_name, summary) in EXPERIMENTS.items():
+        sub = experiments.add_parser(
+            name,
+            help=summary,
+            description=importlib.import_module(module_name).__doc__,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+        importlib.import_module(module_name).add_arguments(sub)
+        sub.set_defaults(func=lambda args, m=module_name: importlib.import_module(m).run_from_args(args))

@@ -1,0 +1,459 @@
+"""GraWoLF (Bowling and Veloso, 2003): policy-gradient actor-critic with the WoLF variable learning rate.
+
+Numpy only. For one learner (which may act for several agents, sharing its weights):
+
+- features ``phi(s, a)``: tile coding of the observation plus the action (:class:`~agents.tile_coding.TileCoder`)
+  for ``Box`` observations, one-hot for ``Discrete`` ones;
+- policy: Gibbs, ``pi(s, a) ∝ exp(theta . phi(s, a))``;
+- critic: gradient-descent Sarsa(lambda), ``Q(s, a) = w . phi(s, a)``, accumulating traces
+  ``e <- gamma^dt lambda e + phi(s, a)``, ``w <- w + beta (R + gamma^dt Q(s', a') - Q(s, a)) e``;
+- actor: at every decision state ``s`` (reached ``t`` after the trial began),
+  ``theta <- theta + delta gamma^t sum_a phi(s, a) pi(s, a) (Q(s, a) - sum_b pi(s, b) Q(s, b))``;
+- WoLF: ``theta_avg`` is a per-weight running mean of ``theta`` over that weight's updates; the agent is
+  winning in ``s`` iff ``sum_a pi_theta(s, a) Q(s, a) > sum_a pi_avg(s, a) Q(s, a)`` and then steps with
+  ``delta_win``, else with ``delta_lose``. ``variant="slow"`` always uses ``delta_win``, ``"fast"`` always
+  ``delta_lose``; the shares of updates that used the winning rate, and that *were* winning, are logged;
+- decision rule: a new decision only when the observation's tiles changed since the last decision;
+  otherwise the action is kept, no update happens, and the steps are merged into one transition.
+
+Step sizes are totals, divided by the number of active weights per feature vector (the tilings). The
+actor update at a decision state uses the ``Q`` values computed when the decision was taken; the critic
+update of the transition that reaches ``s'`` is made together with the actor update at the transition's
+start state, both at the moment the transition closes. See ``docs/agents/grawolf.md``.
+
+**Implementation.** The weights live in one table of rows ``(theta, theta_avg, count, w, E_j, F_j ...)``:
+one gather per decision fetches everything for all actions. The eligibility trace is kept in a lazy,
+exact form: with ``C_t`` the product of the trace decays so far, ``e_t = C_t E_t`` and
+``w_t = W + D_t E_t - F_t``, where ``E += phi / C``, ``F += D phi / C`` and ``D += beta delta C`` each touch
+only the 16 active rows, so a step costs the same however long the trace is; it is folded into ``W`` at
+the end of the episode (and renormalised if ``C`` gets tiny).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from gymnasium import spaces
+
+from agents.base import Learner, LearnerSpec, Stats, Transition, generator_state, restore_generator
+from agents.config import param
+from agents.tile_coding import OneHot, TileCoder
+
+THETA, AVG, COUNT, W = 0, 1, 2, 3  # table columns; then E_j, F_j for each agent j
+_RENORMALISE_BELOW = 1e-30  # fold the lazy trace into W when the decay product gets this small
+
+
+@dataclass
+class Config:
+    """GraWoLF's hyperparameters (defaults: the values that learned the circle task in 4000 trials)."""
+
+    variant: Literal["wolf", "slow", "fast"] = "wolf"  # WoLF switching, always delta_win, always delta_lose
+    beta: float = param(0.5, low=0.0)  # critic step size, total over the tilings
+    delta_win: float = param(3.0, low=0.0)  # actor step size when winning, total over the tilings
+    delta_lose: float = param(12.0, low=0.0)  # actor step size when losing
+    rate_decay: float = param(0.0, low=0.0)  # trials n0: every rate times 1/(1 + trials/n0); 0: constant rates
+    lam: float = param(0.9, low=0.0, high=1.0)  # Sarsa(lambda)'s trace decay lambda
+    gamma: float = param(0.8, low=0.0, high=1.0)  # discount per unit of time_unit
+    time_unit: Literal["seconds", "steps", "auto"] = "auto"  # auto: seconds where the env reports dt
+    num_tilings: int = param(16, low=1)  # offset tilings (Box observations)
+    tile_widths: list[float] | None = None  # per observation dimension; None: a quarter of each Box range
+    table_log2: int = param(16, low=4, high=30)  # hashed table of 2**table_log2 rows
+    decision_rule: bool = True  # keep the action while the observation's tiles stay the same
+
+    def validate(self) -> None:
+        if self.tile_widths is not None and any(w <= 0 for w in self.tile_widths):
+            raise ValueError(f"tile_widths must all be positive, got {self.tile_widths}")
+        if self.variant == "wolf" and self.delta_win > self.delta_lose:
+            raise ValueError(
+                f"WoLF learns slower when winning: delta_win ({self.delta_win}) must not exceed "
+                f"delta_lose ({self.delta_lose})"
+            )
+
+
+@dataclass(slots=True)
+class _Decision:
+    """What was computed at one decision: reused for acting, for the actor step and for merging."""
+
+    key: np.ndarray  # the observation's hashed cell per tiling (decision rule: same key, same features)
+    rows: np.ndarray  # its distinct table rows, slot-major
+    action: int
+    per_action: np.ndarray  # (actions, columns): every column summed over each action's active rows
+    weights: list[float]  # exp(theta . phi(s, a) - max): the Gibbs policy, unnormalised
+    time: float  # since the trial began, learner time unit
+    obs: Any = None  # the observation object it was made for (not saved)
+    q: np.ndarray | None = None  # Q of every action, from the weights when the decision was taken
+
+    def policy(self) -> np.ndarray:
+        weights = np.array(self.weights)
+        return weights / weights.sum()
+
+
+@dataclass(slots=True)
+class _Memory:
+    """Per agent, per episode: the open decision, merged steps, and the lazy trace."""
+
+    decision: _Decision | None = None
+    pending_reward: float = 0.0  # steps merged by the decision rule, discounted to the decision
+    pending_elapsed: float = 0.0
+    decay_product: float = 1.0  # C
+    delta_sum: float = 0.0  # D
+    last_elapsed: float | None = None  # duration of the previous transition (trace decay)
+    touched: list[np.ndarray] | None = None
+
+
+class GraWoLF(Learner):
+    """GraWoLF for agents with ``Discrete`` actions and ``Box`` (tile coding) or ``Discrete`` observations."""
+
+    def __init__(self, spec: LearnerSpec, config: Config) -> None:
+        config.validate()
+        if not isinstance(spec.action_space, spaces.Discrete):
+            raise TypeError(f"learner {spec.name!r}: GraWoLF needs a Discrete action space, got {spec.action_space}")
+        self.name = spec.name
+        self.config = config
+        self.gamma = config.gamma
+        self.time_unit = config.time_unit
+        self.num_actions = int(spec.action_space.n)
+        self.action_start = int(spec.action_space.start)
+        self.features = _make_features(spec, config, self.num_actions)
+        self.agents = tuple(spec.agents)
+        self._agent_column = {agent: W + 1 + 2 * j for j, agent in enumerate(self.agents)}  # E_j; F_j is next
+        self.table = np.zeros((self.features.table_size, W + 1 + 2 * len(self.agents)))
+        self.rng = np.random.default_rng(spec.seed)
+        self.trials = 0
+        self.updates = 0  # actor updates
+        self.win_rate_updates = 0  # ... that used delta_win
+        self.winning_updates = 0  # ... where the winning test held
+        self._episode_updates = 0
+        self._memory: dict[str, _Memory] = {agent: _Memory() for agent in self.agents}
+        features = self.features
+        tilings, n = features.num_tilings, self.num_actions
+        # An observation's rows are slot-major: position slot * tilings + t. Action a's active rows are
+        # positions slot[t, a] * tilings + t; `incidence` (positions, actions) marks them, so one matmul
+        # turns a gathered block of rows into per-action sums.
+        self._action_rows = (features.slot * tilings + np.arange(tilings)[:, None]).T.copy()  # (actions, tilings)
+        self._incidence = np.zeros((tilings * features.slots, n))
+        for action in range(n):
+            self._incidence[self._action_rows[action], action] = 1.0
+        self._incidence_t = np.ascontiguousarray(self._incidence.T)
+        self._inv_tilings = 1.0 / tilings
+        self._rate_values = self._rates()  # (beta, delta_win, delta_lose) per tiling, refreshed every episode
+        self._value_coef = np.zeros(self.table.shape[1])  # Q = row . coef, with the lazy trace parts
+        self._value_coef[W] = 1.0
+        for column in self._agent_column.values():
+            self._value_coef[column + 1] = -1.0
+
+    # -- acting -------------------------------------------------------------------------------------
+    def act(self, agent: str, obs: Any, explore: bool = True) -> int:
+        memory = self._memory_of(agent)
+        decision = memory.decision
+        if decision is not None and decision.obs is obs:
+            return decision.action + self.action_start
+        key = self.features.state_key(obs)
+        if decision is not None and self.config.decision_rule and key.tobytes() == decision.key.tobytes():
+            decision.obs = obs
+            return decision.action + self.action_start
+        time = 0.0 if decision is None else decision.time
+        memory.decision = self._decide(obs, key, time, sample=True)
+        return memory.decision.action + self.action_start
+
+    def policy(self, obs: Any) -> np.ndarray:
+        """The Gibbs policy's probabilities at ``obs`` (no side effects)."""
+        return self._decide(obs, self.features.state_key(obs), 0.0, sample=False).policy()
+
+    def average_policy(self, obs: Any) -> np.ndarray:
+        """The policy of the average weights at ``obs``."""
+        return _softmax(self._decide(obs, self.features.state_key(obs), 0.0, sample=False).per_action[:, AVG])
+
+    def q_values(self, obs: Any) -> np.ndarray:
+        """The critic's ``Q(obs, a)`` for every action, with the current weights."""
+        decision = self._decide(obs, self.features.state_key(obs), 0.0, sample=False)
+        return decision.per_action @ self._value_coef_now()
+
+    def _decide(self, obs: Any, key: np.ndarray, time: float, sample: bool) -> _Decision:
+        rows = self.features.rows(key)  # all distinct, by the feature map's construction
+        per_action = self._incidence_t @ self.table[rows]  # one gather for every action and column
+        prefs = per_action[:, THETA].tolist()
+        top = max(prefs)
+        weights = [math.exp(p - top) for p in prefs]
+        action = _sample(weights, self.rng.random() * sum(weights)) if sample else -1
+        return _Decision(key, rows, action, per_action, weights, time, obs)
+
+    def _value_coef_now(self) -> np.ndarray:
+        """Q = row . coef: W plus each agent's lazy trace part D_j E_j - F_j (kept in step with D_j)."""
+        return self._value_coef
+
+    def _set_delta_sum(self, agent: str, memory: _Memory, value: float) -> None:
+        memory.delta_sum = value
+        self._value_coef[self._agent_column[agent]] = value
+
+    # -- learning -----------------------------------------------------------------------------------
+    def start_episode(self, agents: Sequence[str]) -> None:
+        for agent in agents:
+            memory = self._memory_of(agent)
+            self._fold_trace(agent, memory, keep_trace=False)
+            self._memory[agent] = _Memory()
+        self._rate_values = self._rates()
+
+    def observe(self, transition: Transition) -> Stats:
+        agent = transition.agent
+        memory = self._memory_of(agent)
+        decision = memory.decision
+        if decision is None:
+            raise ValueError(f"learner {self.name!r}: a transition of {agent!r} arrived before it acted")
+        if memory.pending_elapsed:
+            reward = memory.pending_reward + self.gamma**memory.pending_elapsed * transition.reward
+            elapsed = memory.pending_elapsed + transition.elapsed
+        else:
+            reward, elapsed = transition.reward, transition.elapsed
+        next_decision = None
+        done = transition.terminated or transition.truncated
+        if not done:
+            key = self.features.state_key(transition.next_obs)
+            if self.config.decision_rule and key.tobytes() == decision.key.tobytes():
+                # The paper's rule: the tiles did not change, so no new decision and no update.
+                memory.pending_reward, memory.pending_elapsed = reward, elapsed
+                decision.obs = transition.next_obs
+                return {}
+            next_decision = self._decide(transition.next_obs, key, transition.time + transition.elapsed, sample=True)
+            next_decision.q = next_decision.per_action @ self._value_coef_now()
+            bootstrap = float(next_decision.q[next_decision.action])
+        elif transition.truncated:
+            final = self._decide(transition.next_obs, self.features.state_key(transition.next_obs), 0.0, sample=False)
+            bootstrap = float(final.policy() @ (final.per_action @ self._value_coef_now()))
+        else:
+            bootstrap = 0.0
+        self._learn(agent, memory, decision, reward + self.gamma**elapsed * bootstrap, elapsed)
+        memory.decision = next_decision
+        memory.pending_reward = memory.pending_elapsed = 0.0
+        if done:
+            self._fold_trace(agent, memory, keep_trace=False)
+            self._memory[agent] = _Memory()
+        return {}
+
+    def _rates(self) -> tuple[float, float, float]:
+        scale = self._inv_tilings
+        if self.config.rate_decay > 0:
+            scale /= 1.0 + self.trials / self.config.rate_decay
+        c = self.config
+        return c.beta * scale, c.delta_win * scale, c.delta_lose * scale
+
+    def _learn(self, agent: str, memory: _Memory, decision: _Decision, target: float, elapsed: float) -> None:
+        """The actor step at the decision's state and the critic step of its transition, on one block of rows.
+
+        The 7-action vectors are handled as Python floats: for vectors this short, numpy's per-call cost
+        is most of the time (see benchmarks/learner_speed.py).
+        """
+        beta, delta_win, delta_lose = self._rate_values
+        per_action = decision.per_action
+        if decision.q is None:  # the episode's first decision (made in act()): nothing has changed since
+            decision.q = per_action @ self._value_coef_now()
+        q = decision.q.tolist()
+        weights = decision.weights
+        total = sum(weights)
+        value = sum(w * v for w, v in zip(weights, q, strict=True)) / total
+        avg_prefs = per_action[:, AVG].tolist()
+        top = max(avg_prefs)
+        avg_weights = [math.exp(p - top) for p in avg_prefs]
+        avg_value = sum(w * v for w, v in zip(avg_weights, q, strict=True)) / sum(avg_weights)
+        # Actor: WoLF picks the rate from the values of the current and the average policy under Q.
+        winning = value > avg_value  # is_winning(), on floats
+        variant = self.config.variant
+        use_win = variant == "slow" or (variant == "wolf" and winning)
+        self.updates += 1
+        self._episode_updates += 1
+        self.win_rate_updates += use_win
+        self.winning_updates += winning
+        scale = (delta_win if use_win else delta_lose) * self.gamma**decision.time / total
+        step = [scale * w * (v - value) for w, v in zip(weights, q, strict=True)]  # delta gamma^t pi f_w
+        rows = decision.rows
+        block = self.table[rows]  # the decision state's rows, every column
+        theta, average, counts = block[:, THETA], block[:, AVG], block[:, COUNT]  # views into the block
+        theta += self._incidence @ step
+        counts += 1.0
+        average += (theta - average) / counts
+        # Critic: decay the trace, add phi(s, a) to the lazy E and F, step D by the TD error.
+        column = self._agent_column[agent]
+        if memory.last_elapsed is not None:
+            memory.decay_product *= self.gamma**memory.last_elapsed * self.config.lam
+        if memory.decay_product < _RENORMALISE_BELOW:
+            self.table[rows] = block
+            self._fold_trace(agent, memory, keep_trace=True)
+            block = self.table[rows]
+        phi = self._incidence_t[decision.action]  # phi(s, a) over the block's rows (0/1)
+        inverse = 1.0 / memory.decay_product
+        block[:, column] += inverse * phi
+        block[:, column + 1] += (memory.delta_sum * inverse) * phi
+        self.table[rows] = block
+        if memory.touched is None:
+            memory.touched = []
+        memory.touched.append(rows[self._action_rows[decision.action]])
+        # Adding phi to E and F leaves w = W + D E - F unchanged, so this is Q(s, a) before the update.
+        q_sa = float(phi @ (block @ self._value_coef_now()))
+        self._set_delta_sum(agent, memory, memory.delta_sum + beta * (target - q_sa) * memory.decay_product)
+        memory.last_elapsed = elapsed
+
+    def _fold_trace(self, agent: str, memory: _Memory, keep_trace: bool) -> None:
+        """W += D E - F on the touched rows; keep e = C E as the new E (C = 1) or clear the trace."""
+        if not memory.touched:
+            return
+        column = self._agent_column[agent]
+        rows = np.concatenate(memory.touched)
+        table = self.table
+        trace = table[rows, column]
+        table[rows, W] += memory.delta_sum * trace - table[rows, column + 1]
+        table[rows, column + 1] = 0.0
+        table[rows, column] = trace * memory.decay_product if keep_trace else 0.0
+        memory.touched = [np.unique(rows)] if keep_trace else None
+        self._set_delta_sum(agent, memory, 0.0)
+        memory.decay_product = 1.0
+
+    def end_episode(self) -> Stats:
+        self.trials += 1
+        episode_updates, self._episode_updates = self._episode_updates, 0
+        return {
+            "win_rate_share": self.win_rate_updates / self.updates if self.updates else 0.0,
+            "winning_share": self.winning_updates / self.updates if self.updates else 0.0,
+            "updates": float(episode_updates),
+        }
+
+    def _memory_of(self, agent: str) -> _Memory:
+        try:
+            return self._memory[agent]
+        except KeyError:
+            raise ValueError(f"learner {self.name!r} acts for {list(self.agents)}, not for {agent!r}") from None
+
+    # -- state --------------------------------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        """Weights (only the rows ever touched), counters, RNG and the per-agent episode memory."""
+        rows = np.flatnonzero(self.table.any(axis=1))
+        memory = {}
+        for agent, m in self._memory.items():
+            d = m.decision
+            saved = None
+            if d is not None:
+                saved = {
+                    "key": d.key,
+                    "rows": d.rows,
+                    "action": d.action,
+                    "per_action": d.per_action,
+                    "weights": list(d.weights),
+                    "time": d.time,
+                    "q": d.q,
+                }
+            memory[agent] = {
+                "decision": saved,
+                "pending_reward": m.pending_reward,
+                "pending_elapsed": m.pending_elapsed,
+                "decay_product": m.decay_product,
+                "delta_sum": m.delta_sum,
+                "last_elapsed": m.last_elapsed,
+                "touched": None if m.touched is None else np.concatenate(m.touched),
+            }
+        return {
+            "features": self.features.describe(),
+            "agents": list(self.agents),
+            "table_shape": list(self.table.shape),
+            "rows": rows,
+            "values": self.table[rows],
+            "rng": generator_state(self.rng),
+            "trials": self.trials,
+            "updates": self.updates,
+            "win_rate_updates": self.win_rate_updates,
+            "winning_updates": self.winning_updates,
+            "episode_updates": self._episode_updates,
+            "memory": memory,
+        }
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        if state["features"] != self.features.describe():
+            raise ValueError(
+                f"learner {self.name!r}: saved features {state['features']} differ from this config's "
+                f"{self.features.describe()}"
+            )
+        if list(state["table_shape"]) != list(self.table.shape):
+            raise ValueError(f"learner {self.name!r}: saved table {state['table_shape']}, built {self.table.shape}")
+        self.table[:] = 0.0
+        self.table[np.asarray(state["rows"], dtype=np.intp)] = state["values"]
+        restore_generator(self.rng, state["rng"])
+        self.trials = int(state["trials"])
+        self.updates = int(state["updates"])
+        self.win_rate_updates = int(state["win_rate_updates"])
+        self.winning_updates = int(state["winning_updates"])
+        self._episode_updates = int(state["episode_updates"])
+        saved_agents = list(state["agents"])
+        for agent, m in state["memory"].items():
+            memory = _Memory()
+            d = m["decision"]
+            if d is not None:
+                memory.decision = _Decision(
+                    np.asarray(d["key"]),
+                    np.asarray(d["rows"]),
+                    int(d["action"]),
+                    np.asarray(d["per_action"]),
+                    [float(x) for x in d["weights"]],
+                    float(d["time"]),
+                    None,
+                    None if d["q"] is None else np.asarray(d["q"]),
+                )
+            memory.pending_reward = float(m["pending_reward"])
+            memory.pending_elapsed = float(m["pending_elapsed"])
+            memory.decay_product = float(m["decay_product"])
+            memory.delta_sum = float(m["delta_sum"])
+            memory.last_elapsed = None if m["last_elapsed"] is None else float(m["last_elapsed"])
+            memory.touched = None if m["touched"] is None else [np.asarray(m["touched"])]
+            target = self.agents[saved_agents.index(agent)] if agent in saved_agents else agent
+            self._memory[target] = memory
+            self._set_delta_sum(target, memory, memory.delta_sum)
+        self._rate_values = self._rates()
+
+
+def is_winning(pi: np.ndarray, avg_pi: np.ndarray, q: np.ndarray) -> bool:
+    """WoLF's test: the current policy's value under Q beats the average policy's (strictly)."""
+    return float(pi @ q) > float(avg_pi @ q)
+
+
+def _softmax(prefs: np.ndarray) -> np.ndarray:
+    z = np.exp(prefs - prefs.max())
+    return z / z.sum()
+
+
+def _sample(weights: list[float], threshold: float) -> int:
+    """The first action whose cumulative weight exceeds ``threshold`` (uniform in [0, sum(weights)))."""
+    cumulative = 0.0
+    last = len(weights) - 1
+    for action in range(last):
+        cumulative += weights[action]
+        if threshold < cumulative:
+            return action
+    return last
+
+
+def _make_features(spec: LearnerSpec, config: Config, num_actions: int) -> TileCoder | OneHot:
+    space = spec.observation_space
+    if isinstance(space, spaces.Discrete):
+        return OneHot(int(space.n), num_actions)
+    if isinstance(space, spaces.Box) and len(space.shape) == 1:
+        widths = config.tile_widths
+        if widths is None:
+            if not space.is_bounded():
+                raise ValueError(
+                    f"learner {spec.name!r}: tile_widths are needed for the unbounded observation space {space}"
+                )
+            widths = ((space.high - space.low) / 4.0).tolist()
+        if len(widths) != space.shape[0]:
+            raise ValueError(
+                f"learner {spec.name!r}: {len(widths)} tile_widths for a {space.shape[0]}-dimensional observation"
+            )
+        return TileCoder(widths, num_actions, config.num_tilings, 2**config.table_log2)
+    raise TypeError(f"learner {spec.name!r}: GraWoLF needs a Discrete or 1-D Box observation space, got {space}")
+
+
+def build(spec: LearnerSpec, config: Config) -> GraWoLF:
+    return GraWoLF(spec, config)
+
+
+__all__ = ["Config", "GraWoLF", "build", "is_winning"]

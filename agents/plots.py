@@ -1,0 +1,145 @@
+"""Plots of a run directory (learning curves) and bar charts with standard deviations (the papers' figures).
+
+matplotlib is an optional dependency (``pip install marl-envs[plot]``); it is imported here only, with the
+non-interactive Agg backend, so plotting works headless.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def _pyplot():
+    try:
+        import matplotlib
+    except ImportError as err:
+        raise ValueError("plots need matplotlib: pip install 'marl-envs[plot]'") from err
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def read_metrics(run_dir: str | Path) -> list[dict[str, Any]]:
+    path = Path(run_dir) / "metrics.jsonl"
+    if not path.exists():
+        raise FileNotFoundError(f"{run_dir} is not a run directory: it has no metrics.jsonl")
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def moving_average(values: Sequence[float], window: int) -> np.ndarray:
+    values = np.asarray(values, dtype=float)
+    if len(values) == 0:
+        return values
+    window = max(1, min(window, len(values)))
+    cumulative = np.cumsum(np.insert(values, 0, 0.0))
+    head = cumulative[1:window] / np.arange(1, window)  # the first points average what there is
+    return np.concatenate([head, (cumulative[window:] - cumulative[:-window]) / window])
+
+
+def plot_run(run_dir: str | Path, window: int = 100) -> list[Path]:
+    """``plots/learning_curve.png`` (and ``plots/learner_stats.png`` where learners log shares); the paths."""
+    plt = _pyplot()
+    run_dir = Path(run_dir)
+    rows = read_metrics(run_dir)
+    episodes = [r for r in rows if r["kind"] == "episode"]
+    evals = [r for r in rows if r["kind"] == "eval"]
+    if not episodes:
+        raise ValueError(f"{run_dir}: no episodes recorded yet")
+    out_dir = run_dir / "plots"
+    out_dir.mkdir(exist_ok=True)
+    written = []
+    x = [r["episode"] for r in episodes]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for key in [k for k in episodes[0] if k.startswith("discounted/")]:
+        agent = key.split("/", 1)[1]
+        line = ax.plot(x, moving_average([r[key] for r in episodes], window), label=f"{agent} (mean of {window})")
+        eval_key = f"discounted/{agent}/mean"
+        points = [(r["episode"], r[eval_key]) for r in evals if eval_key in r]
+        if points:
+            ex, ey = zip(*points, strict=True)
+            ax.plot(ex, ey, "o", color=line[0].get_color(), label=f"{agent}, evaluation")
+    ax.set_xlabel("training episode")
+    ax.set_ylabel("discounted return")
+    ax.set_title(run_dir.name)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = out_dir / "learning_curve.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    written.append(path)
+    share_keys = [k for k in episodes[-1] if k.endswith("_share")]
+    if share_keys:
+        fig, ax = plt.subplots(figsize=(7, 3.5))
+        for key in share_keys:
+            ax.plot(x, [r.get(key, math.nan) for r in episodes], label=key)
+        ax.set_xlabel("training episode")
+        ax.set_ylabel("share of updates (cumulative)")
+        ax.set_ylim(0, 1)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = out_dir / "learner_stats.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def bar_chart(
+    groups: Mapping[str, Mapping[str, tuple[float, float]]],
+    path: str | Path,
+    title: str,
+    ylabel: str,
+    gamma: float | None = None,
+    reference: Mapping[str, float] | None = None,
+) -> Path:
+    """Grouped bars of ``{group: {bar: (mean, std)}}`` with std error bars, like the papers' figures.
+
+    With ``gamma``, a right axis shows the equivalent time ``log(value) / log(gamma)`` (seconds for a
+    reward ``gamma ** T``). ``reference`` draws dashed horizontal lines (e.g. random v random).
+    """
+    plt = _pyplot()
+    group_names = list(groups)
+    bar_names = list(dict.fromkeys(b for g in groups.values() for b in g))
+    width = 0.8 / max(1, len(bar_names))
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.6 + 0.65 * len(group_names) * max(1, len(bar_names))), 4.4))
+    for i, bar in enumerate(bar_names):
+        xs = [j + (i - (len(bar_names) - 1) / 2) * width for j in range(len(group_names))]
+        means = [groups[g].get(bar, (math.nan, 0.0))[0] for g in group_names]
+        stds = [groups[g].get(bar, (math.nan, 0.0))[1] for g in group_names]
+        ax.bar(xs, means, width * 0.95, yerr=stds, capsize=3, label=bar)
+    for label, value in (reference or {}).items():
+        ax.axhline(value, linestyle="--", color="grey", linewidth=1)
+        ax.text(-0.45, value, f"{label} {value:.2f}", va="bottom", ha="left", fontsize=8, color="grey")
+    ax.set_xticks(range(len(group_names)), group_names)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.set_ylim(0, 1)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=len(bar_names), frameon=False)
+    if gamma is not None:
+        log_gamma = math.log(gamma)
+
+        def to_seconds(v):
+            return np.log(np.clip(v, 1e-6, None)) / log_gamma
+
+        def to_value(s):
+            return np.exp(np.asarray(s) * log_gamma)
+
+        right = ax.secondary_yaxis("right", functions=(to_seconds, to_value))
+        right.set_ylabel("equivalent time to reach the circle (s)")
+        right.set_yticks([0.5, 1, 1.5, 2, 3, 4, 6, 10])
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path

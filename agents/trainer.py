@@ -1,0 +1,761 @@
+"""The one env loop: any PettingZoo ``ParallelEnv``, agents mapped to learners, semi-Markov transitions.
+
+:class:`Runner` plays episodes (training or evaluation, the same code path) and :class:`Trainer` adds the
+budget, the evaluation schedule, metrics, checkpoints, resume and the progress display. The CLI, the
+evaluations, the benchmarks and the tests all go through these two classes.
+
+How an episode runs (see also ``docs/training.md``)::
+
+    obs, infos = env.reset(seed)
+    loop while env.agents:
+        every slot (an agent, or a team with a joint learner) that is ready decides: learner.act(...)
+        busy agents repeat their last action (the env ignores it)
+        env.step(actions)
+        every open transition adds gamma^tau * reward and the step's duration (dt seconds, or 1 step)
+        a slot that is ready again, or done, closes its transition and hands it to its learner
+        learners' end_step(); at the end of the episode, end_episode()
+
+A slot is ready when ``infos[agent]["ready"]`` says so (every step for envs without that key); a team is
+ready when any member is. ``tau`` is the time from the decision to the step's start (``reward_at:
+start``, the usual ``r_t + gamma r_{t+1} + ...``) or to its end (``reward_at: end``: a reward arriving at
+the end of a 0.1 s step counts ``gamma^0.1``, so the circle task's return is ``gamma^T``, T the time the
+attacker reached the circle, as in the paper).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import json
+import math
+import signal
+import sys
+import threading
+import time as walltime
+import zlib
+from collections import deque
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+from gymnasium import spaces
+
+from agents import checkpoint as ckpt
+from agents.base import TIME_UNITS, Learner, LearnerSpec, Stats, Transition
+from agents.config import LearnerEntry, RunConfig, dump_yaml, load_run_config, to_dict
+from agents.registry import learner_module
+
+CHECKPOINT_DIR = "checkpoints"
+METRICS_FILES = ("metrics.jsonl", "episodes.csv", "evaluations.csv")
+
+
+# -- envs -------------------------------------------------------------------------------------------
+def make_env(env_id: str, kwargs: Mapping[str, Any] | None = None) -> Any:
+    """A ParallelEnv from ``module:callable``, a marl_envs name (``reach_circle``) or a PettingZoo registry id."""
+    kwargs = dict(kwargs or {})
+    if ":" in env_id:
+        module_name, _, attr = env_id.partition(":")
+        try:
+            factory = getattr(importlib.import_module(module_name), attr)
+        except (ImportError, AttributeError) as err:
+            raise ValueError(f"env {env_id!r}: cannot import {attr!r} from module {module_name!r}: {err}") from err
+        return factory(**kwargs)
+    import pettingzoo
+
+    import marl_envs
+    from marl_envs.registration import find_env
+
+    with contextlib.suppress(ValueError):
+        return importlib.import_module(find_env(env_id).module).parallel_env(**kwargs)
+    if env_id in pettingzoo.parallel_registry:
+        return pettingzoo.make("parallel", env_id, **kwargs)
+    known = ", ".join(e.name for e in marl_envs.ENVS)
+    raise ValueError(
+        f"unknown env {env_id!r}: expected a marl_envs env ({known}), a PettingZoo parallel registry id, "
+        "or module:callable"
+    )
+
+
+def episode_seed(run_seed: int, episode: int) -> int:
+    """The env seed of training episode ``episode`` (0-based): a function of the run seed only."""
+    return int(np.random.SeedSequence(run_seed, spawn_key=(0, episode)).generate_state(1)[0])
+
+
+def learner_seed(run_seed: int, name: str) -> np.random.SeedSequence:
+    """A learner's own seed, keyed by its name so that adding a learner changes no other learner's draws."""
+    return np.random.SeedSequence(run_seed, spawn_key=(1, zlib.crc32(name.encode())))
+
+
+# -- slots: an agent, or a team acting through a joint learner --------------------------------------
+class Controller:
+    """One configured learner and the agents (or team) it controls."""
+
+    def __init__(self, name: str, entry: LearnerEntry, learner: Learner, ids: tuple[str, ...]) -> None:
+        self.name = name
+        self.entry = entry
+        self.learner = learner
+        self.ids = ids  # what act() is called with
+        self.frozen = entry.frozen
+        if learner.time_unit not in TIME_UNITS:
+            raise ValueError(f"learner {name!r}: time_unit {learner.time_unit!r}; expected one of {TIME_UNITS}")
+        if not 0.0 <= float(learner.gamma) <= 1.0:
+            raise ValueError(f"learner {name!r}: gamma {learner.gamma!r}; expected a number in [0, 1]")
+
+
+class _Slot:
+    """The open transition of one acting id; members are the env agents it covers."""
+
+    def __init__(self, controller: Controller, actor_id: str, members: tuple[str, ...], env: Any) -> None:
+        self.controller = controller
+        self.learner = controller.learner
+        self.id = actor_id
+        self.members = members
+        self.joint = controller.entry.joint
+        self.gamma = float(controller.learner.gamma)
+        self.first_obs = controller.entry.joint_observation == "first"
+        self.team_reward = controller.entry.team_reward
+        if self.joint:
+            self._split = _joint_splitter([env.action_space(m) for m in members], actor_id)
+        self.seconds = False  # count time in seconds (infos dt) rather than steps
+        self.learns = False  # hand transitions to the learner in this episode
+        self.explore = False  # act with training-time exploration in this episode
+        self.reset()
+
+    def reset(self) -> None:
+        self.clock = 0.0  # episode time, learner unit
+        self.open = False
+        self.done = False
+        self.last_obs: dict[str, Any] = {}
+        self.env_actions: dict[str, Any] = {}
+
+    def view(self, obs: Mapping[str, Any]) -> Any:
+        if not self.joint:
+            return obs[self.id]
+        for m in self.members:
+            if m in obs:
+                self.last_obs[m] = obs[m]
+        if self.first_obs:
+            return self.last_obs[self.members[0]]
+        return np.concatenate([np.asarray(self.last_obs[m], dtype=np.float32).ravel() for m in self.members])
+
+    def decide(self, obs: Any, action: Any) -> None:
+        self.obs, self.action = obs, action
+        self.reward, self.elapsed, self.start = 0.0, 0.0, self.clock
+        self.open = True
+        if self.joint:
+            self.env_actions = dict(zip(self.members, self._split(action), strict=True))
+        else:
+            self.env_actions = {self.id: action}
+
+
+def _joint_splitter(member_spaces: list[spaces.Space], team: str):
+    if all(isinstance(s, spaces.Box) for s in member_spaces):
+        sizes = np.cumsum([int(np.prod(s.shape)) for s in member_spaces])[:-1]
+        shapes = [s.shape for s in member_spaces]
+        dtypes = [s.dtype for s in member_spaces]
+
+        def split_box(action: Any) -> list[np.ndarray]:
+            parts = np.split(np.asarray(action).ravel(), sizes)
+            return [p.reshape(shape).astype(dt) for p, shape, dt in zip(parts, shapes, dtypes, strict=True)]
+
+        return split_box
+    if all(isinstance(s, spaces.Discrete) for s in member_spaces):
+        dims = tuple(int(s.n) for s in member_spaces)
+        starts = [int(s.start) for s in member_spaces]
+
+        def split_discrete(action: Any) -> list[int]:
+            return [int(i) + s for i, s in zip(np.unravel_index(int(action), dims), starts, strict=True)]
+
+        return split_discrete
+    raise TypeError(
+        f"team {team!r}: a joint learner needs all members' actions Box or all Discrete, got {member_spaces}"
+    )
+
+
+def joint_spaces(env: Any, entry: LearnerEntry, team: str) -> tuple[spaces.Space, spaces.Space]:
+    """The observation and action spaces a joint learner sees for ``entry.agents``."""
+    members = entry.agents
+    obs_spaces = [env.observation_space(m) for m in members]
+    act_spaces = [env.action_space(m) for m in members]
+    if entry.joint_observation == "first":
+        obs_space = obs_spaces[0]
+    elif all(isinstance(s, spaces.Box) for s in obs_spaces):
+        obs_space = spaces.Box(
+            np.concatenate([s.low.ravel() for s in obs_spaces]).astype(np.float32),
+            np.concatenate([s.high.ravel() for s in obs_spaces]).astype(np.float32),
+            dtype=np.float32,
+        )
+    else:
+        raise TypeError(f"team {team!r}: joint_observation 'concat' needs Box observations, got {obs_spaces}")
+    if all(isinstance(s, spaces.Box) for s in act_spaces):
+        act_space = spaces.Box(
+            np.concatenate([s.low.ravel() for s in act_spaces]),
+            np.concatenate([s.high.ravel() for s in act_spaces]),
+            dtype=act_spaces[0].dtype,
+        )
+    elif all(isinstance(s, spaces.Discrete) for s in act_spaces):
+        act_space = spaces.Discrete(int(np.prod([int(s.n) for s in act_spaces])))
+    else:
+        _joint_splitter(act_spaces, team)  # raises the error
+        raise AssertionError("unreachable")
+    return obs_space, act_space
+
+
+# -- one episode ------------------------------------------------------------------------------------
+@dataclass
+class EpisodeResult:
+    steps: int
+    time: float  # seconds where the env reports dt, else steps
+    returns: dict[str, float]  # undiscounted sum of each agent's rewards
+    discounted: dict[str, float]  # each agent's return discounted with its learner's gamma from t = 0
+    outcome: str | None = None  # infos[agent]["outcome"] at the end, where the env reports one
+    stats: dict[str, float] = field(default_factory=dict)  # learner stats, "<learner>/<key>"
+
+
+class Runner:
+    """An env and its controllers; plays one episode at a time, learning or not."""
+
+    def __init__(
+        self, config: RunConfig, env: Any | None = None, base_dir: Path | None = None, seed: int | None = None
+    ) -> None:
+        self.config = config
+        self.env = env if env is not None else make_env(config.env.id, config.env.kwargs)
+        self.base_dir = base_dir
+        run_seed = config.seed if seed is None else seed
+        possible = list(self.env.possible_agents)
+        self.controllers: list[Controller] = []
+        self.slots: list[_Slot] = []
+        covered: set[str] = set()
+        for name, entry in config.learners.items():
+            unknown = [a for a in entry.agents if a not in possible]
+            if unknown:
+                raise ValueError(f"learners.{name}.agents: {unknown} are not agents of the env; it has {possible}")
+            covered.update(entry.agents)
+            module = learner_module(entry.type)
+            if entry.joint:
+                team = name
+                obs_space, act_space = joint_spaces(self.env, entry, team)
+                ids, members = (team,), tuple(entry.agents)
+            else:
+                obs_space, act_space = self._shared_spaces(name, entry.agents)
+                ids, members = tuple(entry.agents), ()
+            spec = LearnerSpec(name, ids, obs_space, act_space, learner_seed(run_seed, name), members)
+            learner = module.build(spec, entry.config)
+            if entry.init:
+                learner.load_state_dict(load_learner_state(entry.init, name, base_dir))
+            controller = Controller(name, entry, learner, ids)
+            self.controllers.append(controller)
+            if entry.joint:
+                self.slots.append(_Slot(controller, name, members, self.env))
+            else:
+                self.slots.extend(_Slot(controller, agent, (agent,), self.env) for agent in entry.agents)
+        missing = [a for a in possible if a not in covered]
+        if missing:
+            raise ValueError(f"env agents {missing} have no learner; add them to a learners.<name>.agents list")
+        self._member_slot = {m: s for s in self.slots for m in s.members}
+        self.learning = [c for c in self.controllers if not c.frozen]
+
+    def _shared_spaces(self, name: str, agents: Sequence[str]) -> tuple[spaces.Space, spaces.Space]:
+        obs_space = self.env.observation_space(agents[0])
+        act_space = self.env.action_space(agents[0])
+        for agent in agents[1:]:
+            if self.env.observation_space(agent) != obs_space or self.env.action_space(agent) != act_space:
+                raise ValueError(
+                    f"learners.{name}: agents {agents[0]!r} and {agent!r} have different spaces, so they cannot "
+                    "share one learner"
+                )
+        return obs_space, act_space
+
+    def learner(self, name: str) -> Learner:
+        for c in self.controllers:
+            if c.name == name:
+                return c.learner
+        raise ValueError(f"no learner {name!r}; the run has {[c.name for c in self.controllers]}")
+
+    def play(self, seed: int, learn: bool, explore: bool | None = None, reward_at: str | None = None) -> EpisodeResult:
+        """One episode from ``env.reset(seed=seed)``; learners update only if ``learn`` (and not frozen).
+
+        ``explore`` (default: ``learn``) is passed to ``act``; in a learning episode frozen learners act
+        with ``explore=False``.
+        """
+        env = self.env
+        explore = learn if explore is None else explore
+        at_end = (reward_at or self.config.train.reward_at) == "end"
+        obs, infos = env.reset(seed=seed)
+        has_dt = bool(infos) and all("dt" in infos[a] for a in infos)
+        for slot in self.slots:
+            slot.reset()
+            unit = slot.learner.time_unit
+            if unit == "seconds" and not has_dt:
+                raise ValueError(
+                    f"learner {slot.controller.name!r} counts time in seconds, but the env reports no "
+                    "infos[agent]['dt']; set its time_unit to 'steps' or 'auto'"
+                )
+            slot.seconds = unit == "seconds" or (unit == "auto" and has_dt)
+        for c in self.controllers:
+            c.learner.start_episode(c.ids)
+        learning = self.learning if learn else []
+        for slot in self.slots:
+            slot.learns = slot.controller in learning
+            # A frozen learner is a fixed policy: no training-time exploration, even in a training episode.
+            slot.explore = explore and (slot.learns or not learn)
+        # Only learners that override the per-step hook are called every step.
+        step_hooks = [c for c in learning if type(c.learner).end_step is not Learner.end_step]
+        stat_sums: dict[str, list[float]] = {}
+        agents = list(env.agents)
+        returns = dict.fromkeys(agents, 0.0)
+        discounted = dict.fromkeys(agents, 0.0)
+        steps, sim_time, outcome = 0, 0.0, None
+        active = list(self.slots)
+        while env.agents:
+            live = env.agents
+            actions = {}
+            for slot in active:
+                if not slot.open:  # a slot's transition closes exactly when it is ready again
+                    view = slot.view(obs)
+                    slot.decide(view, slot.learner.act(slot.id, view, slot.explore))
+                if slot.joint:
+                    for member, action in slot.env_actions.items():
+                        if member in live:
+                            actions[member] = action
+                else:
+                    actions[slot.id] = slot.action
+            obs, rewards, terminations, truncations, infos = env.step(actions)
+            steps += 1
+            finished = False
+            for slot in active:
+                if slot.joint:
+                    members = slot.members
+                    info = next((infos[m] for m in members if m in infos), {})
+                    r = _team_reward([float(rewards[m]) for m in members if m in rewards], slot.team_reward)
+                    terminated = any(terminations.get(m, False) for m in members)
+                    truncated = not terminated and all(
+                        terminations.get(m, True) or truncations.get(m, True) for m in members
+                    )
+                    now_ready = any(infos[m].get("ready", True) for m in members if m in infos)
+                else:
+                    m = slot.id
+                    members = slot.members
+                    info = infos[m]
+                    r = float(rewards[m])
+                    terminated, truncated = bool(terminations[m]), bool(truncations[m])
+                    now_ready = info.get("ready", True)
+                dt = float(info["dt"]) if slot.seconds else 1.0
+                for m in members:
+                    reward_m = rewards.get(m, 0.0)
+                    if reward_m:
+                        returns[m] += reward_m
+                        discounted[m] += slot.gamma ** (slot.clock + dt if at_end else slot.clock) * reward_m
+                if r:
+                    slot.reward += slot.gamma ** (slot.elapsed + dt if at_end else slot.elapsed) * r
+                slot.elapsed += dt
+                slot.clock += dt
+                done = terminated or truncated
+                if done or now_ready:
+                    if slot.learns:
+                        next_obs = slot.view(obs) if (slot.joint or slot.id in obs) else slot.obs
+                        transition = Transition(
+                            slot.id,
+                            slot.obs,
+                            slot.action,
+                            slot.reward,
+                            next_obs,
+                            slot.elapsed,
+                            terminated,
+                            truncated,
+                            slot.start,
+                            info,
+                        )
+                        stats = slot.learner.observe(transition)
+                        if stats:
+                            _add_stats(stat_sums, slot.controller.name, stats)
+                    slot.open = False
+                    if done:
+                        slot.done = finished = True
+                        if "outcome" in info:
+                            outcome = info["outcome"]
+            sim_time += float(next(iter(infos.values()), {}).get("dt", 1.0)) if has_dt else 1.0
+            if finished:
+                active = [slot for slot in active if not slot.done]
+            for c in step_hooks:
+                _add_stats(stat_sums, c.name, c.learner.end_step())
+        stats = {key: total / count for key, (total, count) in stat_sums.items()}
+        for c in learning:
+            for key, value in c.learner.end_episode().items():
+                stats[f"{c.name}/{key}"] = float(value)
+        return EpisodeResult(steps, sim_time, returns, discounted, outcome, stats)
+
+
+def _team_reward(rewards: list[float], how: str) -> float:
+    if not rewards:
+        return 0.0
+    if how == "first":
+        return rewards[0]
+    return sum(rewards) if how == "sum" else sum(rewards) / len(rewards)
+
+
+def _add_stats(sums: dict[str, list[float]], prefix: str, stats: Stats | None) -> None:
+    if not stats:
+        return
+    for key, value in stats.items():
+        entry = sums.setdefault(f"{prefix}/{key}", [0.0, 0])
+        entry[0] += float(value)
+        entry[1] += 1
+
+
+def load_learner_state(init: str, name: str, base_dir: Path | None = None) -> dict[str, Any]:
+    """A learner's state from ``PATH`` (a checkpoint file or a run dir, its newest checkpoint) or ``PATH#other``."""
+    path_text, _, other = init.partition("#")
+    path = Path(path_text)
+    if not path.is_absolute() and base_dir is not None and not path.exists():
+        path = base_dir / path
+    if path.is_dir():
+        newest = latest_checkpoint(path)
+        if newest is None:
+            raise FileNotFoundError(f"init {init!r}: run directory {path} has no checkpoints")
+        path = newest
+    state = ckpt.load(path)
+    learners = state.get("learners", {})
+    key = other or name
+    if key not in learners:
+        raise ValueError(f"init {init!r}: checkpoint {path} has no learner {key!r}; it has {sorted(learners)}")
+    return learners[key]
+
+
+# -- summaries --------------------------------------------------------------------------------------
+def summarise_episodes(results: Sequence[EpisodeResult]) -> dict[str, Any]:
+    """Mean and standard deviation of each agent's (discounted) return, mean length, outcome counts."""
+    agents = list(results[0].returns) if results else []
+    summary: dict[str, Any] = {"episodes": len(results)}
+    for agent in agents:
+        disc = np.array([r.discounted[agent] for r in results])
+        ret = np.array([r.returns[agent] for r in results])
+        summary[f"discounted/{agent}/mean"] = float(disc.mean())
+        summary[f"discounted/{agent}/std"] = float(disc.std())
+        summary[f"return/{agent}/mean"] = float(ret.mean())
+        summary[f"return/{agent}/std"] = float(ret.std())
+    if results:
+        summary["time/mean"] = float(np.mean([r.time for r in results]))
+        summary["steps/mean"] = float(np.mean([r.steps for r in results]))
+    outcomes = [r.outcome for r in results if r.outcome is not None]
+    for name in sorted(set(outcomes)):
+        summary[f"outcome/{name}"] = outcomes.count(name)
+    return summary
+
+
+def evaluate_runner(runner: Runner, episodes: int, seed: int, explore: bool = False) -> dict[str, Any]:
+    """``episodes`` episodes without learning, episode k reset with ``seed + k``; their summary."""
+    results = [runner.play(seed + k, learn=False, explore=explore) for k in range(episodes)]
+    return summarise_episodes(results)
+
+
+# -- training ---------------------------------------------------------------------------------------
+@dataclass
+class TrainResult:
+    run_dir: Path | None
+    episodes: int  # training episodes done in total
+    interrupted: bool
+    history: list[dict[str, Any]]  # every metrics row (episodes and evaluations) of the whole run
+
+
+class Trainer:
+    """Trains a run config for ``train.episodes`` episodes, with evaluations, metrics and checkpoints.
+
+    With ``run_dir`` the run writes ``config.yaml`` (the resolved config), ``metrics.jsonl`` (one JSON
+    object per episode and per evaluation, ``"kind"`` telling which), ``episodes.csv``,
+    ``evaluations.csv`` and ``checkpoints/ep_NNNNNNNN.ckpt``. Without it, nothing is written and the
+    metrics are only in :attr:`history`. Use :meth:`resume` to continue a run directory.
+    """
+
+    def __init__(
+        self,
+        config: RunConfig,
+        run_dir: str | Path | None = None,
+        *,
+        progress: bool | None = None,
+        stream: TextIO | None = None,
+        base_dir: str | Path | None = None,
+        _resuming: bool = False,
+    ) -> None:
+        self.config = config
+        self.run_dir = Path(run_dir) if run_dir is not None else None
+        self.base_dir = Path(base_dir) if base_dir is not None else None
+        self.runner = Runner(config, base_dir=self.base_dir)
+        self.episode = 0
+        self.history: list[dict[str, Any]] = []
+        self._recent: deque[float] = deque(maxlen=100)
+        self._csv_columns: dict[str, list[str]] = {}
+        self._stop_requested = False
+        self._stream = stream if stream is not None else sys.stderr
+        self._progress_mode = _progress_mode(config.train.progress if progress is None else progress, self._stream)
+        if self.run_dir is not None and not _resuming:
+            if any((self.run_dir / f).exists() for f in (*METRICS_FILES, CHECKPOINT_DIR)):
+                raise ValueError(
+                    f"run directory {self.run_dir} already holds a run; continue it with --resume {self.run_dir} "
+                    "or choose another --out"
+                )
+            self.run_dir.mkdir(parents=True, exist_ok=True)
+            (self.run_dir / "config.yaml").write_text(dump_yaml(config))
+            for name in METRICS_FILES:
+                (self.run_dir / name).write_text("")
+
+    # -- resume -------------------------------------------------------------------------------------
+    @classmethod
+    def resume(
+        cls,
+        run_dir: str | Path,
+        *,
+        episodes: int | None = None,
+        progress: bool | None = None,
+        stream: TextIO | None = None,
+    ) -> Trainer:
+        """The trainer of ``run_dir`` at its newest checkpoint (or at the start if it has none)."""
+        run_dir = Path(run_dir)
+        config_path = run_dir / "config.yaml"
+        if not config_path.exists():
+            raise FileNotFoundError(f"{run_dir} is not a run directory: it has no config.yaml")
+        config = load_run_config(config_path)
+        if episodes is not None:
+            config.train.episodes = episodes
+        trainer = cls(config, run_dir, progress=progress, stream=stream, _resuming=True)
+        newest = latest_checkpoint(run_dir)
+        if newest is None:
+            trainer._truncate_metrics(dict.fromkeys(METRICS_FILES, 0))
+        else:
+            trainer.load_checkpoint(newest)
+        return trainer
+
+    def load_checkpoint(self, path: str | Path) -> None:
+        state = ckpt.load(path)
+        if state.get("kind") != "marl-trainer":
+            raise ckpt.CheckpointError(f"checkpoint {path} is not a trainer checkpoint")
+        saved_learners = state["learners"]
+        for c in self.runner.controllers:
+            if c.name not in saved_learners:
+                raise ValueError(f"checkpoint {path} has no learner {c.name!r}; it has {sorted(saved_learners)}")
+            c.learner.load_state_dict(saved_learners[c.name])
+        self.episode = int(state["episode"])
+        self._csv_columns = {k: list(v) for k, v in state["csv_columns"].items()}
+        self._truncate_metrics(state["metrics_bytes"])
+
+    def _truncate_metrics(self, sizes: Mapping[str, int]) -> None:
+        """Cut the metrics files back to what they held at the checkpoint, and reload the history."""
+        assert self.run_dir is not None  # resume always has a run directory
+        for name in METRICS_FILES:
+            path = self.run_dir / name
+            if not path.exists():
+                path.write_text("")
+            with open(path, "r+b") as file:
+                file.truncate(int(sizes.get(name, 0)))
+        self.history = [json.loads(line) for line in (self.run_dir / "metrics.jsonl").read_text().splitlines()]
+        episodes = [row for row in self.history if row["kind"] == "episode"]
+        self._recent.extend(_headline(row) for row in episodes[-100:])
+
+    # -- the loop -----------------------------------------------------------------------------------
+    def run(self) -> TrainResult:
+        """Train until ``train.episodes``; Ctrl-C stops after the current episode with a checkpoint."""
+        config = self.config
+        total = config.train.episodes
+        progress = _Progress(total, self._progress_mode, config.train.progress_interval, self._stream, self.episode)
+        interrupted = False
+        with self._catch_interrupt():
+            while self.episode < total:
+                seed = episode_seed(config.seed, self.episode)
+                result = self.runner.play(seed, learn=True)
+                self.episode += 1
+                self._record(_episode_row(self.episode, seed, result))
+                if config.eval.every and self.episode % config.eval.every == 0:
+                    self.evaluate_now()
+                last = self.episode == total
+                if self.run_dir is not None and (
+                    last
+                    or (config.checkpoint.every and self.episode % config.checkpoint.every == 0)
+                    or self.episode in config.checkpoint.keep_at
+                ):
+                    self.save_checkpoint()
+                progress.update(self.episode, self._progress_text())
+                if self._stop_requested and not last:
+                    interrupted = True
+                    if self.run_dir is not None:
+                        path = self.save_checkpoint()
+                        progress.message(
+                            f"interrupted after episode {self.episode}; checkpoint {path}; "
+                            f"continue with: marl train --resume {self.run_dir}"
+                        )
+                    break
+        progress.close()
+        return TrainResult(self.run_dir, self.episode, interrupted, self.history)
+
+    def evaluate_now(self) -> dict[str, Any]:
+        """Run the configured evaluation now and record its row."""
+        ev = self.config.eval
+        summary = evaluate_runner(self.runner, ev.episodes, ev.seed)
+        row = {"kind": "eval", "episode": self.episode, **summary}
+        self._record(row)
+        return row
+
+    def _record(self, row: dict[str, Any]) -> None:
+        self.history.append(row)
+        if row["kind"] == "episode":
+            self._recent.append(_headline(row))
+        if self.run_dir is None:
+            return
+        with open(self.run_dir / "metrics.jsonl", "a") as file:
+            file.write(json.dumps(row) + "\n")
+        name = "episodes.csv" if row["kind"] == "episode" else "evaluations.csv"
+        columns = self._csv_columns.get(name)
+        with open(self.run_dir / name, "a") as file:
+            if columns is None:
+                columns = self._csv_columns[name] = [k for k in row if k != "kind"]
+                file.write(",".join(columns) + "\n")
+            file.write(",".join(_csv_value(row.get(k, "")) for k in columns) + "\n")
+
+    def save_checkpoint(self) -> Path:
+        """Write ``checkpoints/ep_<episode>.ckpt`` atomically (and drop older ones unless ``keep: all``)."""
+        assert self.run_dir is not None  # callers check
+        directory = self.run_dir / CHECKPOINT_DIR
+        state = {
+            "kind": "marl-trainer",
+            "episode": self.episode,
+            "config": to_dict(self.config),
+            "learners": {c.name: c.learner.state_dict() for c in self.runner.controllers},
+            "metrics_bytes": {name: (self.run_dir / name).stat().st_size for name in METRICS_FILES},
+            "csv_columns": self._csv_columns,
+        }
+        path = ckpt.save(directory / f"ep_{self.episode:08d}.ckpt", state)
+        if self.config.checkpoint.keep == "last":
+            kept = {f"ep_{episode:08d}.ckpt" for episode in self.config.checkpoint.keep_at}
+            for old in directory.glob("ep_*.ckpt"):
+                if old != path and old.name not in kept:
+                    old.unlink()
+        return path
+
+    def _progress_text(self) -> str:
+        if not self._recent:
+            return ""
+        agent = next(iter(self.runner.env.possible_agents))
+        text = f"{agent} discounted {np.mean(self._recent):.3f} (last {len(self._recent)})"
+        evals = [row for row in self.history[-5:] if row["kind"] == "eval"]
+        if evals:
+            text += f", eval {evals[-1].get(f'discounted/{agent}/mean', float('nan')):.3f}"
+        return text
+
+    @contextlib.contextmanager
+    def _catch_interrupt(self) -> Iterator[None]:
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+
+        def handler(signum: int, frame: Any) -> None:
+            if self._stop_requested:  # a second Ctrl-C: stop at once
+                signal.signal(signal.SIGINT, previous)
+                raise KeyboardInterrupt
+            self._stop_requested = True
+            print(
+                "\nCtrl-C: stopping after this episode (press again to abort without a checkpoint)", file=self._stream
+            )
+
+        previous = signal.signal(signal.SIGINT, handler)
+        try:
+            yield
+        finally:
+            signal.signal(signal.SIGINT, previous)
+
+
+def latest_checkpoint(run_dir: str | Path) -> Path | None:
+    """The newest ``checkpoints/ep_*.ckpt`` of a run directory, or None."""
+    files = sorted((Path(run_dir) / CHECKPOINT_DIR).glob("ep_*.ckpt"))
+    return files[-1] if files else None
+
+
+def checkpoint_at(run_dir: str | Path, episode: int) -> Path:
+    path = Path(run_dir) / CHECKPOINT_DIR / f"ep_{episode:08d}.ckpt"
+    if not path.exists():
+        raise FileNotFoundError(f"run {run_dir} has no checkpoint at episode {episode} ({path})")
+    return path
+
+
+def _episode_row(episode: int, seed: int, result: EpisodeResult) -> dict[str, Any]:
+    row: dict[str, Any] = {"kind": "episode", "episode": episode, "seed": seed, "steps": result.steps}
+    row["time"] = result.time
+    for agent, value in result.returns.items():
+        row[f"return/{agent}"] = value
+    for agent, value in result.discounted.items():
+        row[f"discounted/{agent}"] = value
+    if result.outcome is not None:
+        row["outcome"] = result.outcome
+    row.update(result.stats)
+    return row
+
+
+def _headline(row: Mapping[str, Any]) -> float:
+    for key, value in row.items():
+        if key.startswith("discounted/"):
+            return float(value)
+    return float("nan")
+
+
+def _csv_value(value: Any) -> str:
+    if isinstance(value, float):
+        return repr(value)
+    text = str(value)
+    return f'"{text}"' if "," in text else text
+
+
+def _progress_mode(setting: Any, stream: TextIO) -> str:
+    if setting is True:
+        return "bar" if _isatty(stream) else "lines"
+    if setting is False:
+        return "off"
+    if setting == "auto":
+        return "bar" if _isatty(stream) else "lines"
+    return str(setting)
+
+
+def _isatty(stream: TextIO) -> bool:
+    try:
+        return stream.isatty()
+    except (AttributeError, ValueError):
+        return False
+
+
+class _Progress:
+    """Episodes done, episodes per second and the current metric: a bar on a terminal, lines otherwise."""
+
+    def __init__(self, total: int, mode: str, interval: float, stream: TextIO, start: int) -> None:
+        self.total, self.mode, self.interval, self.stream = total, mode, interval, stream
+        self.start_episode = start
+        self.started = self.last_print = walltime.perf_counter()
+        self.shown = False
+
+    def update(self, episode: int, text: str) -> None:
+        if self.mode == "off":
+            return
+        now = walltime.perf_counter()
+        done = episode == self.total
+        if self.mode == "bar" and (now - self.last_print > 0.2 or done):
+            frac = episode / self.total if self.total else 1.0
+            bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
+            print(f"\r[{bar}] {self._line(episode, now, text)}", end="", file=self.stream, flush=True)
+            self.last_print, self.shown = now, True
+        elif self.mode == "lines" and (now - self.last_print >= self.interval or done):
+            print(self._line(episode, now, text), file=self.stream, flush=True)
+            self.last_print = now
+
+    def _line(self, episode: int, now: float, text: str) -> str:
+        rate = (episode - self.start_episode) / max(now - self.started, 1e-9)
+        left = (self.total - episode) / rate if rate > 0 else math.inf
+        eta = f"{left:.0f} s left" if math.isfinite(left) else ""
+        return f"episode {episode}/{self.total}  {rate:.1f} ep/s  {eta}  {text}"
+
+    def message(self, text: str) -> None:
+        if self.shown:
+            print(file=self.stream)
+            self.shown = False
+        print(text, file=self.stream, flush=True)
+
+    def close(self) -> None:
+        if self.shown:
+            print(file=self.stream, flush=True)

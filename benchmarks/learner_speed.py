@@ -1,0 +1,124 @@
+"""Learner training speed, one core, each learner beside a peer measured in the same process.
+
+    python benchmarks/learner_speed.py                       # every learner below
+    python benchmarks/learner_speed.py --learner grawolf --episodes 1000
+
+GraWoLF: self-play training on ``reach_circle_v0`` through the ordinary :class:`~agents.trainer.Trainer`
+(the embedded default config: both sides GraWoLF, wolf variant), reported as simulated seconds per
+wall-clock second; the peer is the same trainer with both sides ``random`` (the env's own cost plus the
+trainer's), and frozen GraWoLF policies (acting only, as evaluations and challengers' opponents run). The
+paper's 4000 trials took 6-7 hours of real time; the target is 1000x real time.
+
+Each learner is one function ``bench_<name>(args) -> dict``; ``main`` runs the selected ones and prints
+one table. Run it on an otherwise idle machine: the numbers are wall-clock.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
+
+from agents.config import load_run_config
+from agents.trainer import Runner, Trainer, episode_seed
+
+
+def _pin_one_core() -> None:
+    # One core, as the target says; numpy's BLAS threads would otherwise spread the small matmuls.
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+
+
+def _train(overrides: list[str], episodes: int) -> tuple[float, float, int]:
+    """(wall seconds, simulated seconds, env steps) of ``episodes`` training episodes."""
+    config = load_run_config(None, [f"train.episodes={episodes}", "eval.every=0", "train.progress=off", *overrides])
+    trainer = Trainer(config)
+    started = time.perf_counter()
+    history = trainer.run().history
+    wall = time.perf_counter() - started
+    rows = [r for r in history if r["kind"] == "episode"]
+    return wall, sum(r["time"] for r in rows), sum(r["steps"] for r in rows)
+
+
+def _frozen(trainer_overrides: list[str], train_episodes: int, episodes: int) -> tuple[float, float, int]:
+    """Trained GraWoLF policies acting only (no learning), as in evaluations."""
+    config = load_run_config(
+        None, [f"train.episodes={train_episodes}", "eval.every=0", "train.progress=off", *trainer_overrides]
+    )
+    trainer = Trainer(config)
+    trainer.run()
+    runner: Runner = trainer.runner
+    started = time.perf_counter()
+    results = [runner.play(episode_seed(99, k), learn=False) for k in range(episodes)]
+    wall = time.perf_counter() - started
+    return wall, sum(r.time for r in results), sum(r.steps for r in results)
+
+
+def bench_grawolf(args: argparse.Namespace) -> dict[str, Any]:
+    episodes = args.episodes
+    rows = {}
+    random_sides = ["learners.*.type=random", "learners.*.config={}"]
+    for label, measure in (
+        ("random v random (peer: env + trainer)", lambda: _train(random_sides, episodes)),
+        ("GraWoLF self-play training", lambda: _train([], episodes)),
+        ("GraWoLF frozen policies (evaluation)", lambda: _frozen([], episodes, episodes)),
+    ):
+        wall, simulated, steps = measure()
+        rows[label] = {
+            "episodes": episodes,
+            "wall_s": wall,
+            "simulated_s": simulated,
+            "steps": steps,
+            "realtime_factor": simulated / wall,
+            "us_per_step": 1e6 * wall / steps,
+        }
+    train = rows["GraWoLF self-play training"]
+    train["ratio_to_peer"] = train["realtime_factor"] / rows["random v random (peer: env + trainer)"]["realtime_factor"]
+    # The paper's protocol: 4000 trials; at this run's mean trial length.
+    mean_trial = train["simulated_s"] / episodes
+    train["projected_4000_trials_s"] = 4000 * mean_trial / train["realtime_factor"]
+    return {"learner": "grawolf", "env": "reach_circle_v0", "rows": rows}
+
+
+BENCHMARKS: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {"grawolf": bench_grawolf}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--learner", nargs="+", choices=sorted(BENCHMARKS), default=sorted(BENCHMARKS))
+    parser.add_argument("--episodes", type=int, default=1000, help="training episodes per measurement")
+    parser.add_argument("--json", help="also write the results to this JSON file")
+    parser.add_argument("--all-cores", action="store_true", help="do not pin the process to one core")
+    args = parser.parse_args(argv)
+    if not args.all_cores:
+        _pin_one_core()
+    results = []
+    for name in args.learner:
+        result = BENCHMARKS[name](args)
+        results.append(result)
+        print(f"\n{name} on {result['env']} (one core, {os.cpu_count()} cores on the machine)")
+        print(f"{'run':42s} {'episodes':>8s} {'wall s':>8s} {'sim s':>9s} {'x real time':>12s} {'us/step':>8s}")
+        for label, row in result["rows"].items():
+            print(
+                f"{label:42s} {row['episodes']:8d} {row['wall_s']:8.2f} {row['simulated_s']:9.1f} "
+                f"{row['realtime_factor']:12.0f} {row['us_per_step']:8.1f}"
+            )
+            if "ratio_to_peer" in row:
+                print(
+                    f"{'':42s} speed relative to the peer: {row['ratio_to_peer']:.2f}; the paper's 4000 trials "
+                    f"would take {row['projected_4000_trials_s']:.0f} s (6-7 h in the paper)"
+                )
+    if args.json:
+        with open(args.json, "w") as file:
+            json.dump(results, file, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
