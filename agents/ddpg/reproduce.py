@@ -1,0 +1,406 @@
+"""``marl reproduce ddpg``: the free-kick paper's IL and JAL experiment, on a budget set in a config.
+
+For each approach (``il``, ``jal``) and each seed, one training run of the approach's config
+(``configs/free_kick/ddpg_il.yaml``, ``ddpg_jal.yaml``) with the run seed set to that seed, the budget
+set to ``episodes`` and the paper's validation in the trainer's eval schedule (every 200 episodes, 50
+seeded episodes, exploration off). Runs go to ``OUT/<approach>/seed_<k>/`` as ordinary run directories;
+a run that is already there is resumed from its newest checkpoint (so a larger budget extends it), and a
+finished one is left alone. Then :func:`summarise` writes into ``OUT``:
+
+- ``results.json``: every run's validation history and verdict (success, convergence episode, final and
+  best goal rate), and per approach the success count, mean convergence episode and final goal rates;
+- ``table.md``: the success-rate table beside the paper's numbers;
+- ``goal_rate.png``: validation goal rate against training episodes (mean and spread over seeds, and
+  every seed thinly);
+- ``training_return.png``: training return per episode (smoothed; mean and spread over seeds);
+- ``trajectory_il.png``, ``trajectory_jal.png``: one validation episode of the best run of each approach,
+  like the paper's figures 3b and 4b.
+
+The paper's budget is 400 000 episodes a run, 10 runs each (``--full``): about 28 core-hours at the
+measured ~80 training episodes per core-second, a job for a cluster. The default config
+(``configs/free_kick/reproduce_ddpg.yaml``: 10 seeds x 50 000 episodes, 2 runs at a time) is sized for
+about 2 hours on this 2-core machine; ``docs/results/ddpg.md`` shows what such budgets give.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.config import ConfigError, apply_overrides, from_dict, load_run_config, param, read_yaml
+from agents.ddpg.validation import (
+    RunValidation,
+    Validation,
+    checkpoint_episode,
+    judge_run,
+    read_history,
+    validations_from_history,
+)
+from agents.sweep import run_jobs
+from agents.trainer import Runner, Trainer
+
+APPROACHES = ("il", "jal")
+DEFAULT_CONFIG = Path("configs/free_kick/reproduce_ddpg.yaml")
+
+# What the paper reports (Section 2.2), for the table and the docs.
+PAPER = {
+    "il": {"runs": 10, "successes": 2, "convergence": "about 200K", "finals": "8 runs: zero goals at every validation"},
+    "jal": {"runs": 10, "successes": 6, "convergence": "about 300K", "finals": "two ended at 0.52 and 0.78, two at 0"},
+}
+
+
+@dataclass
+class ReproduceConfig:
+    """What ``marl reproduce ddpg`` runs. Paths are relative to the directory the command runs in."""
+
+    il_config: str = "configs/free_kick/ddpg_il.yaml"  # the IL run config
+    jal_config: str = "configs/free_kick/ddpg_jal.yaml"  # the JAL run config
+    approaches: list[str] = field(default_factory=lambda: ["il", "jal"])  # which of il, jal to run
+    seeds: list[int] = field(default_factory=lambda: list(range(10)))  # a run per seed and approach (paper: 10)
+    episodes: int = param(50_000, low=1)  # training episodes per run (the paper: 400 000)
+    jobs: int = param(1, low=1)  # runs in parallel, one process (and one torch thread) each
+    checkpoint_every: int = param(5000, low=0)  # a run resumes from its newest checkpoint
+    return_window: int = param(200, low=1)  # episodes averaged per point of the training-return curve
+    run_overrides: list[str] = field(default_factory=list)  # --set overrides for every run config
+
+
+def load_reproduce_config(path: str | Path | None, overrides: Sequence[str] = ()) -> ReproduceConfig:
+    """The reproduce config from YAML (None: the defaults) with ``key=value`` overrides, validated."""
+    raw: dict[str, Any] = {} if path is None else read_yaml(path)
+    source = "<defaults>" if path is None else str(path)
+    if overrides:
+        raw = apply_overrides(raw, overrides)
+        source += f" (with --set {' '.join(overrides)})"
+    config = from_dict(ReproduceConfig, raw, source)
+    unknown = [a for a in config.approaches if a not in APPROACHES]
+    if unknown or not config.approaches:
+        raise ConfigError(
+            f"{source}: approaches: expected a non-empty list of {list(APPROACHES)}, got {config.approaches}"
+        )
+    if not config.seeds or len(set(config.seeds)) != len(config.seeds) or min(config.seeds) < 0:
+        raise ConfigError(f"{source}: seeds: expected distinct non-negative integers, got {config.seeds}")
+    return config
+
+
+def run_dir_of(out: Path, approach: str, seed: int) -> Path:
+    return out / approach / f"seed_{seed}"
+
+
+def _config_path(config: ReproduceConfig, approach: str) -> str:
+    return config.il_config if approach == "il" else config.jal_config
+
+
+def _train_one(job: dict[str, Any]) -> dict[str, Any]:
+    """One run, new or resumed (a sweep job: plain values only). Its progress goes to ``<run_dir>.log``."""
+    started, cpu_started = time.perf_counter(), time.process_time()
+    path = Path(job["run_dir"])
+    with open(path.parent / f"{path.name}.log", "a") as log:
+        if (path / "config.yaml").exists():
+            trainer = Trainer.resume(path, episodes=job["episodes"], progress="lines", stream=log)
+        else:
+            run_config = load_run_config(job["config"], job["overrides"])
+            trainer = Trainer(run_config, path, progress="lines", stream=log)
+        before = trainer.episode
+        result = trainer.run()
+    return {
+        "run_dir": job["run_dir"],
+        "episodes": result.episodes,
+        "new": result.episodes - before,
+        "wall": time.perf_counter() - started,
+        "cpu": time.process_time() - cpu_started,  # this run's own CPU time: a shared machine's load aside
+    }
+
+
+def run_all(config: ReproduceConfig, out: str | Path, stream: Any = None) -> list[dict[str, Any]]:
+    """Train (or resume) every run of ``config`` into ``out``, ``config.jobs`` at a time; a record per run."""
+    out, stream = Path(out), stream or sys.stdout
+    for approach in config.approaches:
+        config_path = _config_path(config, approach)
+        if not Path(config_path).exists():
+            raise FileNotFoundError(f"{approach} config {config_path} not found (run from the repository root)")
+    jobs = []
+    # Seed by seed, both approaches each: a reproduction stopped early still compares like with like.
+    for seed in config.seeds:
+        for approach in config.approaches:
+            config_path = _config_path(config, approach)
+            run_dir = run_dir_of(out, approach, seed)
+            run_dir.parent.mkdir(parents=True, exist_ok=True)
+            overrides = [
+                *config.run_overrides,
+                f"seed={seed}",
+                f"train.episodes={config.episodes}",
+                f"checkpoint.every={config.checkpoint_every}",
+                f"name=ddpg_{approach}_seed_{seed}",
+            ]
+            load_run_config(config_path, overrides)  # fail early, in this process, on a bad config
+            jobs.append({
+                "label": f"{approach}/seed_{seed}", "config": config_path, "overrides": overrides,
+                "run_dir": str(run_dir), "episodes": config.episodes,
+            })  # fmt: skip
+    print(f"reproduce ddpg: {len(jobs)} runs of {config.episodes} episodes, {config.jobs} at a time", file=stream)
+
+    def report(index: int, job: dict[str, Any], record: dict[str, Any], seconds: float) -> None:
+        rate = record["new"] / record["wall"] if record["new"] else 0.0
+        print(
+            f"  [{index + 1}/{len(jobs)}] {job['label']}: {record['episodes']} episodes ({record['new']} new in "
+            f"{record['wall']:.0f} s, {rate:.1f} episodes/s; {record['cpu']:.0f} s of CPU)",
+            file=stream,
+            flush=True,
+        )
+
+    return run_jobs(_train_one, jobs, workers=config.jobs, on_done=report)
+
+
+# -- the summary ------------------------------------------------------------------------------------
+@dataclass
+class ApproachSummary:
+    runs: int
+    successes: int
+    convergence_episodes: list[int]
+    mean_convergence_episode: float | None
+    final_goal_rates: list[float]
+    best_goal_rates: list[float]
+    first_goal_episodes: list[int | None]
+    episodes: list[int]
+
+
+def _train_returns(rows: list[dict[str, Any]], approach: str) -> tuple[np.ndarray, np.ndarray]:
+    """Training episodes and the return of each: JAL's team return, IL's mean of the attackers' own."""
+    episodes = [row for row in rows if row["kind"] == "episode"]
+    numbers = np.array([row["episode"] for row in episodes], dtype=np.int64)
+    keys = [k for k in (episodes[0] if episodes else {}) if k.startswith("return/")]
+    if approach == "jal":
+        keys = keys[:1]  # every attacker's reward is the team reward
+    values = np.array([np.mean([row[k] for k in keys]) for row in episodes], dtype=np.float64)
+    return numbers, values
+
+
+def summarise(config: ReproduceConfig, out: str | Path, plots: bool = True) -> dict[str, Any]:
+    """Read every run under ``out``; write results.json, table.md and (``plots``) the figures."""
+    out = Path(out)
+    results: dict[str, Any] = {"config": asdict(config), "approaches": {}, "runs": {}}
+    histories: dict[str, dict[int, list[Validation]]] = {}
+    returns: dict[str, dict[int, tuple[np.ndarray, np.ndarray]]] = {}
+    verdicts: dict[str, dict[int, RunValidation]] = {}
+    for approach in config.approaches:
+        histories[approach], returns[approach], verdicts[approach] = {}, {}, {}
+        for seed in config.seeds:
+            run_dir = run_dir_of(out, approach, seed)
+            if not (run_dir / "metrics.jsonl").exists():
+                continue
+            rows = read_history(run_dir)
+            kind = "team" if approach == "jal" else "agent_mean"
+            validations = validations_from_history(rows, return_kind=kind)
+            verdict = judge_run(validations)
+            histories[approach][seed], verdicts[approach][seed] = validations, verdict
+            returns[approach][seed] = _train_returns(rows, approach)
+            results["runs"][f"{approach}/seed_{seed}"] = {
+                **verdict.as_dict(),
+                "goal_rates": [[v.episode, v.goal_rate] for v in validations],
+                "validation_returns": [[v.episode, v.mean_return] for v in validations],
+            }
+        found = verdicts[approach]
+        if not found:
+            continue
+        converged = [v.convergence_episode for v in found.values() if v.convergence_episode is not None]
+        summary = ApproachSummary(
+            runs=len(found),
+            successes=sum(v.success for v in found.values()),
+            convergence_episodes=converged,
+            mean_convergence_episode=float(np.mean(converged)) if converged else None,
+            final_goal_rates=[v.final_goal_rate for v in found.values()],
+            best_goal_rates=[v.best_goal_rate for v in found.values()],
+            first_goal_episodes=[v.first_goal_episode for v in found.values()],
+            episodes=[v.last_episode for v in found.values()],
+        )
+        results["approaches"][approach] = asdict(summary)
+    (out / "results.json").write_text(json.dumps(results, indent=1))
+    (out / "table.md").write_text(format_table(results))
+    if plots:
+        _plot_goal_rates(histories, out / "goal_rate.png")
+        _plot_returns(returns, config.return_window, out / "training_return.png")
+        for approach in config.approaches:
+            best = best_run(verdicts.get(approach, {}))
+            if best is not None:
+                path = plot_best_trajectory(run_dir_of(out, approach, best), out / f"trajectory_{approach}.png")
+                results["approaches"][approach]["trajectory"] = {"seed": best, "plot": str(path)}
+        (out / "results.json").write_text(json.dumps(results, indent=1))
+    return results
+
+
+def best_run(verdicts: dict[int, RunValidation]) -> int | None:
+    """The seed of the best run: converged first, then the highest final, then best goal rate."""
+    if not verdicts:
+        return None
+
+    def key(seed: int) -> tuple:
+        v = verdicts[seed]
+        return (v.success, v.final_goal_rate, v.best_goal_rate, -(v.convergence_episode or math.inf), -seed)
+
+    return max(verdicts, key=key)
+
+
+def format_table(results: dict[str, Any]) -> str:
+    """The success-rate table (Markdown), measured beside the paper."""
+    lines = [
+        "| approach | runs | episodes per run | perfect validation (goal rate 1.0) | mean convergence episode "
+        "| final goal rates | best goal rates | paper |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for approach, s in results["approaches"].items():
+        paper = PAPER[approach]
+        conv = f"{s['mean_convergence_episode']:.0f}" if s["mean_convergence_episode"] is not None else "-"
+        finals = ", ".join(f"{x:.2f}" for x in s["final_goal_rates"])
+        bests = ", ".join(f"{x:.2f}" for x in s["best_goal_rates"])
+        episodes = sorted(set(s["episodes"]))
+        lines.append(
+            f"| {approach.upper()} | {s['runs']} | {', '.join(map(str, episodes))} | {s['successes']}/{s['runs']} "
+            f"| {conv} | {finals} | {bests} | {paper['successes']}/{paper['runs']} perfect, converged after "
+            f"{paper['convergence']} episodes; {paper['finals']} (400 000 episodes per run) |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+COLOURS = {"il": "tab:blue", "jal": "tab:red"}
+
+
+def _plot_goal_rates(histories: dict[str, dict[int, list[Validation]]], path: Path) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for approach, runs in histories.items():
+        if not runs:
+            continue
+        length = min(len(v) for v in runs.values())
+        episodes = np.array([v.episode for v in next(iter(runs.values()))[:length]])
+        rates = np.array([[v.goal_rate for v in run[:length]] for run in runs.values()])
+        for row in rates:
+            ax.plot(episodes, row, color=COLOURS[approach], alpha=0.2, linewidth=0.7)
+        mean, std = rates.mean(axis=0), rates.std(axis=0)
+        ax.plot(episodes, mean, color=COLOURS[approach], label=f"{approach.upper()} mean of {len(runs)} seeds")
+        ax.fill_between(
+            episodes, np.clip(mean - std, 0, 1), np.clip(mean + std, 0, 1), color=COLOURS[approach], alpha=0.15
+        )
+    ax.set_xlabel("training episodes")
+    ax.set_ylabel("validation goal rate (50 episodes, no exploration)")
+    ax.set_ylim(-0.02, 1.02)
+    ax.legend(loc="upper left")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _plot_returns(returns: dict[str, dict[int, tuple[np.ndarray, np.ndarray]]], window: int, path: Path) -> None:
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(returns), figsize=(6 * len(returns), 4), squeeze=False)
+    labels = {"il": "mean attacker return (individual reward, eq. 9)", "jal": "team return (eq. 16)"}
+    for ax, (approach, runs) in zip(axes[0], returns.items(), strict=True):
+        if not runs:
+            continue
+        length = min(len(values) for _, values in runs.values()) // window * window
+        if length == 0:
+            continue
+        curves = np.array([values[:length].reshape(-1, window).mean(axis=1) for _, values in runs.values()])
+        x = (np.arange(curves.shape[1]) + 1) * window
+        for row in curves:
+            ax.plot(x, row, color=COLOURS[approach], alpha=0.2, linewidth=0.7)
+        mean, std = curves.mean(axis=0), curves.std(axis=0)
+        ax.plot(x, mean, color=COLOURS[approach], label=f"mean of {len(runs)} seeds")
+        ax.fill_between(x, mean - std, mean + std, color=COLOURS[approach], alpha=0.15)
+        ax.set_title(f"{approach.upper()}: training return per episode ({window}-episode means)")
+        ax.set_xlabel("training episodes")
+        ax.set_ylabel(labels[approach])
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_best_trajectory(run_dir: Path, path: Path, seed: int | None = None) -> Path:
+    """The first validation episode (seed ``eval.seed``) of the run's newest checkpoint, drawn to ``path``.
+
+    Drawn with the env's own trajectory plot (:func:`marl_envs.free_kick.plot.plot_episode`): paths of
+    the four robots and the ball, a chevron per time step, triangles at kicks, circles where the ball
+    rested, as in the paper's figures 3b and 4b.
+    """
+    from agents.evaluation import policy_config
+    from marl_envs.free_kick.plot import plot_episode
+
+    config, checkpoint = policy_config(run_dir)  # every learner frozen at the newest checkpoint
+    config.env.kwargs = {**config.env.kwargs, "trace_hz": 10}  # smoother paths; the play is the same
+    runner = Runner(config)
+    episode_seed = config.eval.seed if seed is None else seed
+    result = runner.play(episode_seed, learn=False, explore=False)
+    title = (
+        f"{config.name}: after {checkpoint_episode(checkpoint)} episodes, validation seed {episode_seed}\n"
+        f"{result.outcome} after {result.time:.1f} s"
+    )
+    figure = plot_episode(runner.env, path, title=title)
+    _plt().close(figure)
+    runner.env.close()
+    return path
+
+
+# -- command line -----------------------------------------------------------------------------------
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--config", default=None, help=f"reproduce config (default: {DEFAULT_CONFIG} if present, else the built-in)"
+    )
+    parser.add_argument("--out", default="runs/reproduce_ddpg", help="output directory (default runs/reproduce_ddpg)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a reproduce config key, e.g. episodes=400000 or seeds=[0,1]")  # fmt: skip
+    parser.add_argument("--workers", type=int, default=None, help="runs in parallel (default: the config's jobs)")
+    parser.add_argument("--full", action="store_true", help="the paper's budget: 400000 episodes per run, 10 seeds")
+    parser.add_argument("--summarise-only", action="store_true", help="only rebuild the table and plots from OUT")
+    parser.add_argument("--no-plots", action="store_true", help="write results.json and table.md only")
+
+
+def run_from_args(args: argparse.Namespace, stream: Any = None) -> int:
+    stream = stream or sys.stdout
+    path = args.config
+    if path is None and DEFAULT_CONFIG.exists():
+        path = DEFAULT_CONFIG
+    overrides = list(args.overrides)
+    if args.full:
+        overrides += ["episodes=400000", f"seeds={list(range(10))}"]
+    if args.workers is not None:
+        overrides.append(f"jobs={args.workers}")
+    config = load_reproduce_config(path, overrides)
+    out = Path(args.out)
+    if not args.summarise_only:
+        run_all(config, out, stream)
+    results = summarise(config, out, plots=not args.no_plots)
+    print(format_table(results), file=stream)
+    print(f"results in {out}/ (results.json, table.md{', figures' if not args.no_plots else ''})", file=stream)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m agents.ddpg.reproduce", description=__doc__.split("\n")[0])
+    add_arguments(parser)
+    return run_from_args(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("PYTHONHASHSEED", "0")
+    sys.exit(main())

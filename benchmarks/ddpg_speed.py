@@ -1,0 +1,274 @@
+"""DDPG training speed on the free kick, one core, side by side with Stable-Baselines3's ``DDPG``.
+
+    python benchmarks/ddpg_speed.py                      # the comparison (about 2 minutes)
+    python benchmarks/ddpg_speed.py --episodes 600 --rounds 4 --json out.json
+    python benchmarks/ddpg_speed.py --update-only        # the batch-4000 update alone, fused vs autograd vs SB3
+
+Ours: the DDPG joint-action learner through the trainer on ``free_kick_v0`` (``configs/free_kick/ddpg_jal.yaml``:
+the paper's networks, batch 4000, one update after each episode). The peer: SB3's ``DDPG`` on the
+joint-action view ``marl_envs/FreeKickJAL-v0`` configured the same way (``net_arch=[64, 48, 32]``, ReLU,
+replay 100 000, batch 4000, gamma 0.9, tau 0.01, Adam 1e-3 for both networks, ``learning_starts=4000``,
+one gradient step per episode). Both explore with Gaussian noise of 0.1 action-Box widths (SB3 has no
+macro-epsilon scheme), so both play the same kind of episodes; each side first trains a warm-up until
+its updates run, then the two alternate rounds of training episodes and the rates of the rounds are
+compared. A third side trains ours with the paper's macro-epsilon exploration (no peer has it): its
+rate gives the projection of a 400 000-episode run. Everything runs on one thread
+(``torch.set_num_threads(1)``). Episodes get longer as a policy improves (up to 20 steps), so rates early
+in training are higher than late in a run that learns; ``docs/results/ddpg.md`` has whole-run rates.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import statistics
+import tempfile
+import time
+from dataclasses import dataclass
+
+for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+TARGET_RATIO = 1.5
+FULL_RUN_EPISODES = 400_000
+TARGET_FULL_RUN_HOURS = 2.0
+JAL_CONFIG = "configs/free_kick/ddpg_jal.yaml"
+
+
+@dataclass
+class Side:
+    name: str
+    episodes: int = 0
+    steps: int = 0  # env steps (ours) or team decisions (SB3's gym steps) played in measured rounds
+    seconds: float = 0.0  # wall-clock
+    cpu_seconds: float = 0.0  # this process's CPU time: what a shared machine's load does not inflate
+    rates: list | None = None
+
+    def add(self, episodes: int, steps: int, seconds: float, cpu_seconds: float) -> None:
+        self.episodes += episodes
+        self.steps += steps
+        self.seconds += seconds
+        self.cpu_seconds += cpu_seconds
+        self.rates = [*(self.rates or []), episodes / seconds]
+
+
+# -- ours -------------------------------------------------------------------------------------------
+class Ours:
+    """The DDPG-JAL config through our trainer; ``train(n)`` plays n more training episodes.
+
+    ``resume_from``: continue a copy of that JAL run directory from its newest checkpoint instead of
+    starting afresh (the rate of a policy later in training, whose episodes are longer).
+    """
+
+    def __init__(self, seed: int, paper_exploration: bool = False, resume_from: str | None = None) -> None:
+        from agents.config import load_run_config
+        from agents.trainer import Trainer
+
+        if resume_from is not None:
+            self._copy = tempfile.TemporaryDirectory(prefix="ddpg_speed_")
+            run_dir = shutil.copytree(resume_from, os.path.join(self._copy.name, "run"))
+            self.trainer = Trainer.resume(run_dir, progress=False)
+            self.trainer.config.eval.every = 0
+            self.trainer.config.checkpoint.every = 0
+            self.trainer.config.train.episodes = self.trainer.episode
+            self.learner = self.trainer.runner.learner("team")
+            return
+        overrides = [f"seed={seed}", "train.episodes=0", "eval.every=0"]
+        if not paper_exploration:
+            overrides += ["learners.team.config.exploration=gaussian", "learners.team.config.gaussian_sigma=0.1"]
+        config = load_run_config(JAL_CONFIG, overrides)
+        self.trainer = Trainer(config, progress=False)
+        self.learner = self.trainer.runner.learner("team")
+
+    def train(self, episodes: int) -> tuple[int, int]:
+        """Train ``episodes`` more; returns (episodes, env steps)."""
+        before = len(self.trainer.history)
+        self.trainer.config.train.episodes += episodes
+        self.trainer.run()
+        rows = self.trainer.history[before:]
+        return len(rows), sum(row["steps"] for row in rows)
+
+    def warm_up(self) -> int:
+        played = 0
+        while self.learner.updates < 20:
+            played += self.train(100)[0]
+        return played
+
+
+# -- Stable-Baselines3 ------------------------------------------------------------------------------
+class Peer:
+    """SB3's DDPG on FreeKickJAL-v0 with the same settings."""
+
+    def __init__(self, seed: int) -> None:
+        import gymnasium
+        from stable_baselines3 import DDPG
+        from stable_baselines3.common.noise import NormalActionNoise
+
+        import marl_envs  # noqa: F401 (registers FreeKickJAL-v0)
+
+        env = gymnasium.make("marl_envs/FreeKickJAL-v0", gamma=0.9)
+        n = env.action_space.shape[0]
+        # SB3 squashes to [-1, 1] before rescaling: 0.1 Box widths is sigma 0.2 there.
+        noise = NormalActionNoise(mean=np.zeros(n), sigma=np.full(n, 0.2))
+        self.model = DDPG(
+            "MlpPolicy",
+            env,
+            learning_rate=1e-3,
+            buffer_size=100_000,
+            learning_starts=4000,
+            batch_size=4000,
+            tau=0.01,
+            gamma=0.9,
+            train_freq=(1, "episode"),
+            gradient_steps=1,
+            action_noise=noise,
+            policy_kwargs={"net_arch": [64, 48, 32]},
+            device="cpu",
+            seed=seed,
+            verbose=0,
+        )
+        self._started = False
+
+    def train(self, episodes: int) -> tuple[int, int]:
+        from stable_baselines3.common.callbacks import StopTrainingOnMaxEpisodes
+
+        before = self.model.num_timesteps
+        self.model.learn(
+            total_timesteps=10**9,
+            callback=StopTrainingOnMaxEpisodes(max_episodes=episodes),
+            reset_num_timesteps=not self._started,
+        )
+        self._started = True
+        return episodes, self.model.num_timesteps - before
+
+    def warm_up(self) -> int:
+        played = 0
+        while self.model.num_timesteps < 4000 + 20 * 10 or self.model._n_updates < 20:
+            played += self.train(100)[0]
+        return played
+
+
+# -- the update alone -------------------------------------------------------------------------------
+def update_only(repeats: int) -> dict:
+    """Milliseconds per batch-4000 update: ours fused, ours autograd, SB3's DDPG.train(1 step)."""
+    from gymnasium import spaces
+
+    from agents.base import LearnerSpec, Transition
+    from agents.ddpg import Config, build
+
+    obs_space = spaces.Box(-10, 10, (18,), np.float32)
+    low = np.array([0, 0, -1, -1, -1] * 2, np.float32)
+    act_space = spaces.Box(low, np.ones(10, np.float32))
+    rng = np.random.default_rng(0)
+    rows = [
+        (rng.normal(size=18).astype(np.float32), rng.uniform(low, 1).astype(np.float32), float(rng.normal()),
+         rng.normal(size=18).astype(np.float32), float(rng.integers(1, 6)), bool(rng.random() < 0.1))
+        for _ in range(20_000)
+    ]  # fmt: skip
+    timings = {}
+    for impl in ("fused", "autograd"):
+        spec = LearnerSpec("ddpg", ("team",), obs_space, act_space, np.random.SeedSequence(0), ("a", "b"))
+        learner = build(spec, Config(update_impl=impl))
+        for obs, action, reward, next_obs, elapsed, done in rows:
+            learner.observe(Transition("team", obs, action, reward, next_obs, elapsed, done, False))
+        timings[impl] = learner
+    peer = Peer(0).model
+    peer.learn(total_timesteps=5000)  # fills its buffer past learning_starts
+    samples = {name: [] for name in ("fused", "autograd", "sb3")}
+    for _ in range(repeats):
+        for name in samples:
+            start = time.perf_counter()
+            for _ in range(20):
+                if name == "sb3":
+                    peer.train(gradient_steps=1, batch_size=4000)
+                else:
+                    timings[name].end_episode()
+            samples[name].append((time.perf_counter() - start) / 20 * 1e3)
+    return {name: min(values) for name, values in samples.items()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--episodes", type=int, default=400, help="training episodes per round (default 400)")
+    parser.add_argument("--rounds", type=int, default=3, help="alternating rounds per side (default 3)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--update-only", action="store_true", help="time the batch-4000 update alone")
+    parser.add_argument(
+        "--later", metavar="RUN_DIR",
+        help="the paper-exploration side continues a copy of this JAL run (e.g. one of marl reproduce ddpg's)",
+    )  # fmt: skip
+    parser.add_argument("--json", help="also write the figures to this JSON file")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    info = {"python": platform.python_version(), "torch": torch.__version__, "threads": torch.get_num_threads()}
+    if args.update_only:
+        result = {"update_ms": update_only(repeats=5), **info}
+        for name, ms in result["update_ms"].items():
+            print(f"{name:9s} {ms:6.2f} ms per batch-4000 update")
+        print(f"SB3 / fused: {result['update_ms']['sb3'] / result['update_ms']['fused']:.2f}x")
+    else:
+        import stable_baselines3
+
+        info["stable_baselines3"] = stable_baselines3.__version__
+        paper = Ours(args.seed, paper_exploration=True, resume_from=args.later)
+        runners = {"ours": Ours(args.seed), "sb3": Peer(args.seed), "paper": paper}
+        warm = {key: runner.warm_up() for key, runner in runners.items()}
+        sides = {
+            "ours": Side("ours: marl DDPG-JAL on free_kick_v0"),
+            "sb3": Side("SB3 DDPG on FreeKickJAL-v0"),
+            "paper": Side(
+                "ours, paper's exploration" + (f", from episode {paper.trainer.episode}" if args.later else "")
+            ),
+        }
+        for _ in range(args.rounds):
+            for key, runner in runners.items():
+                start, cpu_start = time.perf_counter(), time.process_time()
+                episodes, steps = runner.train(args.episodes)
+                sides[key].add(episodes, steps, time.perf_counter() - start, time.process_time() - cpu_start)
+        rate = {k: s.episodes / s.seconds for k, s in sides.items()}
+        cpu_rate = {k: s.episodes / s.cpu_seconds for k, s in sides.items()}
+        ratio = rate["ours"] / rate["sb3"]
+        cpu_ratio = cpu_rate["ours"] / cpu_rate["sb3"]
+        hours = FULL_RUN_EPISODES / cpu_rate["paper"] / 3600
+        result = {
+            "episodes_per_second": rate,
+            "episodes_per_cpu_second": cpu_rate,
+            "cpu_ratio": cpu_ratio,
+            "round_rates": {k: s.rates for k, s in sides.items()},
+            "steps_per_episode": {k: s.steps / s.episodes for k, s in sides.items()},
+            "warm_up_episodes": warm,
+            "ratio": ratio,
+            "projected_400k_hours": hours,
+            **info,
+        }
+        for key, side in sides.items():
+            rounds = ", ".join(f"{r:.1f}" for r in side.rates)
+            median = statistics.median(side.rates)
+            print(
+                f"{side.name:45s} {rate[key]:7.1f} episodes/s (rounds: {rounds}; median {median:.1f}; "
+                f"{cpu_rate[key]:.1f} per CPU second), "
+                f"{result['steps_per_episode'][key]:.2f} {'decisions' if key == 'sb3' else 'env steps'} per episode"
+            )
+        verdict = "meets" if ratio >= TARGET_RATIO else "misses"
+        print(
+            f"ratio ours / SB3: {ratio:.2f}x wall-clock, {cpu_ratio:.2f}x CPU time "
+            f"({verdict} the {TARGET_RATIO}x target)"
+        )
+        verdict = "meets" if hours < TARGET_FULL_RUN_HOURS else "misses"
+        print(
+            f"projected {FULL_RUN_EPISODES} episodes at the paper-exploration rate: {hours:.2f} h of one core's time "
+            f"({verdict} < {TARGET_FULL_RUN_HOURS} h)"
+        )
+    if args.json:
+        with open(args.json, "w") as file:
+            json.dump(result, file, indent=1)
+
+
+if __name__ == "__main__":
+    main()

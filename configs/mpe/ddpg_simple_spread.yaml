@@ -1,0 +1,35 @@
+# DDPG (independent learners with one shared actor-critic) on mpe2's cooperative navigation task with
+# continuous actions: the same learner as configs/free_kick/ddpg_il.yaml, configured for another
+# package's env. Three agents cover three landmarks; every agent gets the shared team reward.
+name: ddpg_mpe_simple_spread
+seed: 0
+env:
+  id: mpe2.simple_spread_v3:parallel_env
+  kwargs:
+    continuous_actions: true
+    max_cycles: 25
+learners:
+  ddpg:
+    type: ddpg
+    agents: [agent_0, agent_1, agent_2]
+    config:
+      hidden_sizes: [64, 64]
+      gamma: 0.95
+      time_unit: steps
+      actor_lr: 0.001
+      critic_lr: 0.001
+      tau: 0.01
+      buffer_size: 100000
+      batch_size: 1024
+      learning_starts: 1024
+      updates_per_episode: 0
+      updates_per_step: 1
+      exploration: gaussian
+      gaussian_sigma: 0.1
+train:
+  episodes: 2000
+eval:
+  every: 100
+  episodes: 20
+checkpoint:
+  every: 500
