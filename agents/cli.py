@@ -13,7 +13,7 @@ import sys
 from collections.abc import Sequence
 
 # Subcommand modules, in the order `marl --help` lists them.
-COMMANDS = ("envs", "rollout")
+COMMANDS = ("train", "evaluate", "challenge", "validate", "plot", "reproduce", "sweep", "bench", "envs", "rollout")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -26,20 +26,18 @@ def play(policy_a, policy_d, episodes: int, latency: float, seed: int = 0) -> tu
     for episode in range(episodes):
         env.reset(seed=seed + episode)
         while env.agents:
-            _, rewards, terminations, _, infos = env.step(
-                {"attacker": policy_a(rng), "defender": policy_d(rng)}
-            )
+            _, rewards, terminations, _, infos = env.step({"attacker": policy_a(rng), "defender": policy_d(rng)})
         returns.append(rewards["attacker"] * 0.8 ** infos["attacker"]["time"])
         if terminations["attacker"]:
             times.append(infos["attacker"]["time"])
     return float(np.mean(returns)), (statistics.median(times) if times else None)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--latency", type=float, default=0.1)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     rand = lambda rng: int(rng.integers(7))  # noqa: E731
     centre = lambda rng: CENTRE  # noqa: E731
     print(f"attacker discounted reward over {args.episodes} episodes, latency {args.latency} s")
@@ -52,7 +50,8 @@ def main() -> None:
         value, median_time = play(a, d, args.episodes, args.latency)
         when = f"median {median_time:.1f} s to the circle" if median_time is not None else "never reached"
         print(f"  {name:18s} {value:.3f}  ({when})")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -1,0 +1,62 @@
+"""``marl bench``: run one of the benchmark scripts of the source checkout (``benchmarks/``).
+
+The benchmarks compare us with other libraries (MPE, VMAS, Stable-Baselines3, RLlib), which are optional
+extras; they live as scripts beside the package rather than inside it. ``marl bench NAME [ARGS...]`` runs
+``benchmarks/<script>.py`` with ``ARGS`` in this process, exactly as ``python benchmarks/<script>.py ARGS``
+would.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import sys
+from pathlib import Path
+
+# name -> (script, what it measures)
+BENCHMARKS = {
+    "env-speed": ("env_speed.py", "env steps (or game seconds) per second against MPE and VMAS"),
+    "learner-speed": ("learner_speed.py", "training throughput of GraWoLF and DDPG (DDPG against SB3)"),
+    "circle": ("circle_peers.py", "GraWoLF self-play against RLlib PPO self-play on reach_circle_v0"),
+    "free-kick": ("free_kick_peers.py", "DDPG-JAL/IL against SB3 (and RLlib) on the free-kick"),
+    "matchups": ("circle_matchups.py", "fixed-policy sanity matchups of reach_circle_v0"),
+}
+
+
+def benchmarks_dir() -> Path:
+    """The checkout's ``benchmarks/`` folder (beside the ``agents`` package of an editable install)."""
+    return Path(__file__).resolve().parents[2] / "benchmarks"
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    lines = "\n".join(f"  {name:14s} {what}" for name, (_, what) in BENCHMARKS.items())
+    parser = subparsers.add_parser(
+        "bench",
+        help="run a benchmark against other libraries (see benchmarks/)",
+        description=f"Run a benchmark script of benchmarks/ with the given arguments.\n\n{lines}\n\n"
+        "Most take --quick (a CI-sized budget) and write results/*.json and *.md; "
+        "`marl bench NAME --help` shows a benchmark's options.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("name", choices=sorted(BENCHMARKS), help="which benchmark")
+    parser.add_argument("args", nargs=argparse.REMAINDER, help="arguments of the benchmark script")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    script = benchmarks_dir() / BENCHMARKS[args.name][0]
+    if not script.exists():
+        raise FileNotFoundError(
+            f"{script} not found: the benchmarks are scripts of the source checkout; "
+            "clone the repository and install it with `pip install -e .[bench]`"
+        )
+    sys.path.insert(0, str(script.parent))  # the scripts import their private helpers (_*.py) by name
+    spec = importlib.util.spec_from_file_location(f"marl_bench_{script.stem}", script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    argv = sys.argv
+    sys.argv = [str(script), *args.args]  # scripts that record their command line read sys.argv
+    try:
+        return int(module.main(args.args) or 0)
+    finally:
+        sys.argv = argv

@@ -1,0 +1,338 @@
+"""Fan a list of independent jobs out over processes (``backend="local"``), one run directory each.
+
+A job is a plain, picklable value (a dict of config overrides, paths and seeds) and ``fn`` a module-level
+function that runs it and returns a JSON-able result; every job writes only under its own run directory,
+so the jobs need nothing from each other and a finished one can be skipped on a rerun. The local backend
+is a process pool over the machine's cores (``spawn`` start method: a clean interpreter per worker, no
+inherited state). The ``"ray"`` backend (:mod:`agents.ray_backend`) runs each job as a Ray task with one
+CPU, on a private loopback-only Ray instance or on a cluster (``address`` / ``RAY_ADDRESS``); the jobs
+and the run directories they write are the same, so callers only pass ``backend``.
+
+The second half of the module is ``marl sweep``: :func:`run_sweep` trains one run config for every seed
+and grid point, one run directory each, skipping finished runs and resuming interrupted ones, and
+:func:`summarise_sweep` aggregates their final metrics across seeds.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import multiprocessing
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from pathlib import Path
+from typing import Any, TypeVar
+
+Job = TypeVar("Job")
+BACKENDS = ("local", "ray")
+
+
+def default_workers() -> int:
+    """The cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def run_jobs(
+    fn: Callable[[Job], Any],
+    jobs: Sequence[Job],
+    workers: int | None = None,
+    backend: str = "local",
+    on_done: Callable[[int, Job, Any, float], None] | None = None,
+    address: str | None = None,
+) -> list[Any]:
+    """``[fn(job) for job in jobs]``, run in parallel; results in the jobs' order.
+
+    Args:
+        fn: a module-level function (it is pickled by reference).
+        jobs: picklable job descriptions.
+        workers: processes (default: every core); 1 runs the jobs in this process, in order.
+        backend: ``"local"`` (a process pool on this machine) or ``"ray"`` (Ray tasks, one CPU each).
+        on_done: called in this process as ``on_done(index, job, result, seconds)`` when a job finishes.
+        address: the Ray cluster for ``backend="ray"`` (default ``RAY_ADDRESS``, else a private local Ray
+            with ``workers`` CPUs).
+
+    A job that raises stops the sweep: the remaining queued jobs are cancelled and the error is re-raised
+    with the job named.
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    workers = default_workers() if workers is None else workers
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers}")
+    if backend == "ray":
+        from agents.ray_backend import run_jobs_on_ray
+
+        return run_jobs_on_ray(fn, jobs, workers, on_done=on_done, address=address)
+    results: list[Any] = [None] * len(jobs)
+    if workers == 1 or len(jobs) <= 1:
+        for index, job in enumerate(jobs):
+            started = time.perf_counter()
+            results[index] = fn(job)
+            if on_done is not None:
+                on_done(index, job, results[index], time.perf_counter() - started)
+        return results
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context) as pool:
+        started: dict[Future, tuple[int, float]] = {}
+        for index, job in enumerate(jobs):
+            started[pool.submit(fn, job)] = (index, time.perf_counter())
+        pending = set(started)
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                index, t0 = started[future]
+                try:
+                    results[index] = future.result()
+                except BaseException as err:
+                    for other in pending:
+                        other.cancel()
+                    raise RuntimeError(f"job {index} ({jobs[index]!r}) failed: {err}") from err
+                if on_done is not None:
+                    on_done(index, jobs[index], results[index], time.perf_counter() - t0)
+    return results
+
+
+def print_progress(total: int, stream: Any = None) -> Callable[[int, Any, Any, float], None]:
+    """An ``on_done`` callback printing ``[done/total] label, seconds since the start`` lines.
+
+    The label is the job's ``"label"`` (a dict job, or the dict inside a ``(kind, dict)`` job), else its index.
+    """
+    stream = stream or sys.stderr
+    count = {"done": 0}
+    started = time.perf_counter()
+
+    def report(index: int, job: Any, result: Any, seconds: float) -> None:
+        count["done"] += 1
+        described = job[-1] if isinstance(job, tuple) and job and isinstance(job[-1], dict) else job
+        label = described.get("label", index) if isinstance(described, dict) else index
+        elapsed = time.perf_counter() - started
+        print(f"[{count['done']}/{total}] {label} done, {elapsed:.0f} s since the start", file=stream, flush=True)
+
+    return report
+
+
+# -- seed and grid sweeps of a training config (`marl sweep`) ------------------------------------------
+def parse_seeds(text: str) -> list[int]:
+    """Seeds from ``"0-9"``, ``"0,3,7"``, ``"5"`` or a mix (``"0-2,7"``), in order, without repeats."""
+    seeds: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        try:
+            if "-" in part:
+                first, last = (int(v) for v in part.split("-", 1))
+                if last < first:
+                    raise ValueError
+                values = range(first, last + 1)
+            else:
+                values = [int(part)]
+        except ValueError:
+            raise ValueError(f"--seeds: {part!r} is not a seed or a range like 0-9 (in {text!r})") from None
+        seeds.extend(v for v in values if v not in seeds)
+    if any(s < 0 for s in seeds):
+        raise ValueError(f"--seeds: seeds must be non-negative, got {text!r}")
+    return seeds
+
+
+def parse_grid(items: Sequence[str]) -> list[tuple[str, list[str]]]:
+    """``["key=v1,v2", ...]`` as ``[(key, [v1, v2]), ...]`` (values stay YAML text, as ``--set`` takes them)."""
+    grid = []
+    for item in items:
+        key, sep, values = item.partition("=")
+        if not sep or not key.strip() or not values.strip():
+            raise ValueError(f"--grid: expected key=value1,value2,..., got {item!r}")
+        if key == "seed":
+            raise ValueError("--grid: sweep seeds with --seeds, not --grid seed=...")
+        grid.append((key.strip(), [v.strip() for v in values.split(",")]))
+    return grid
+
+
+def plan_sweep(
+    config: str | None, seeds: Sequence[int], grid: Sequence[tuple[str, list[str]]], out: str | Path,
+    overrides: Sequence[str] = (),
+) -> list[dict[str, Any]]:  # fmt: skip
+    """One job per grid point and seed: ``out/<key=value,...>/seed_<n>`` (``out/seed_<n>`` without a grid).
+
+    The config is validated here, once per grid point, so a bad key fails before any run starts.
+    """
+    from agents.config import load_run_config
+
+    out = Path(out)
+    jobs = []
+    for point in itertools.product(*[[(key, value) for value in values] for key, values in grid]):
+        assignments = [f"{key}={value}" for key, value in point]
+        load_run_config(config, overrides=[*overrides, *assignments])
+        folder = out / ",".join(assignments) if assignments else out
+        for seed in seeds:
+            jobs.append({
+                "label": "/".join([*assignments, f"seed {seed}"]),
+                "point": ",".join(assignments),
+                "seed": seed,
+                "config": None if config is None else str(Path(config).resolve()),
+                "overrides": [*overrides, *assignments, f"seed={seed}"],
+                "run_dir": str((folder / f"seed_{seed}").resolve()),
+            })  # fmt: skip
+    return jobs
+
+
+def run_is_finished(run_dir: str | Path) -> bool:
+    """True when the run directory holds the checkpoint of its last training episode."""
+    from agents.config import load_run_config
+    from agents.trainer import latest_checkpoint
+
+    run_dir = Path(run_dir)
+    newest = latest_checkpoint(run_dir)
+    if newest is None or not (run_dir / "config.yaml").exists():
+        return False
+    return int(newest.stem.split("_")[1]) >= load_run_config(run_dir / "config.yaml").train.episodes
+
+
+def train_run(job: dict[str, Any]) -> dict[str, Any]:
+    """A sweep job: train one run, resume it from its last checkpoint, or skip it if it finished."""
+    from agents.config import load_run_config
+    from agents.trainer import Trainer
+
+    run_dir = Path(job["run_dir"])
+    if run_is_finished(run_dir):
+        status = "skipped (finished)"
+    elif (run_dir / "config.yaml").exists():
+        Trainer.resume(run_dir, progress=False).run()
+        status = "resumed"
+    else:
+        Trainer(load_run_config(job["config"], overrides=job["overrides"]), run_dir, progress=False).run()
+        status = "trained"
+    return {"label": job["label"], "point": job["point"], "seed": job["seed"], "run_dir": str(run_dir),
+            "status": status, "final": final_metrics(run_dir)}  # fmt: skip
+
+
+def final_metrics(run_dir: str | Path, window: int = 100) -> dict[str, float]:
+    """A run's headline numbers: its last evaluation (``eval/...``) and the mean of its last ``window``
+    training episodes (``train/...``), numeric metrics only."""
+    rows = [json.loads(line) for line in (Path(run_dir) / "metrics.jsonl").read_text().splitlines() if line]
+    episodes = [r for r in rows if r["kind"] == "episode"][-window:]
+    evals = [r for r in rows if r["kind"] == "eval"]
+    final: dict[str, float] = {}
+    if evals:
+        final.update({f"eval/{k}": float(v) for k, v in evals[-1].items() if _is_number(v) and k != "episode"})
+    keys = {k for r in episodes for k, v in r.items() if _is_number(v) and k not in ("episode", "seed")}
+    for key in sorted(keys):
+        values = [float(r[key]) for r in episodes if key in r]
+        final[f"train/{key}"] = sum(values) / len(values)
+    return final
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def summarise_sweep(results: Sequence[dict[str, Any]], out: str | Path) -> dict[str, Any]:
+    """Mean and std over seeds of every final metric per grid point; writes ``summary.json``, ``summary.md``
+    and, with matplotlib, ``learning_curves.png`` into ``out``."""
+    out = Path(out)
+    points: dict[str, list[dict[str, Any]]] = {}
+    for result in results:
+        points.setdefault(result["point"], []).append(result)
+    summary: dict[str, Any] = {"points": {}}
+    for point, runs in points.items():
+        keys = sorted({k for r in runs for k in r["final"]})
+        stats = {}
+        for key in keys:
+            values = [r["final"][key] for r in runs if key in r["final"]]
+            mean = sum(values) / len(values)
+            stats[key] = {"mean": mean, "std": (sum((v - mean) ** 2 for v in values) / len(values)) ** 0.5}
+        summary["points"][point or "(base config)"] = {
+            "seeds": [r["seed"] for r in runs],
+            "stats": stats,
+            "per_seed": {str(r["seed"]): r["final"] for r in runs},
+            "run_dirs": {str(r["seed"]): r["run_dir"] for r in runs},
+        }
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    (out / "summary.md").write_text(_summary_markdown(summary))
+    _plot_sweep(summary, out / "learning_curves.png")
+    return summary
+
+
+def _headline_keys(stats: dict[str, Any]) -> list[str]:
+    """The metrics a summary table shows first: evaluation returns and goal counts, then training returns."""
+    keys = [k for k in stats if k.startswith("eval/discounted/") and k.endswith("/mean")]
+    keys += [k for k in stats if k.startswith("eval/outcome/")]
+    keys += [k for k in stats if k.startswith("train/discounted/")]
+    return keys or sorted(stats)[:6]
+
+
+def _summary_markdown(summary: dict[str, Any]) -> str:
+    lines = []
+    for point, data in summary["points"].items():
+        keys = _headline_keys(data["stats"])
+        lines += [f"### {point} (seeds {', '.join(map(str, data['seeds']))})", ""]
+        lines += ["| metric | mean | std | " + " | ".join(f"seed {s}" for s in data["seeds"]) + " |"]
+        lines += ["|---|---|---|" + "---|" * len(data["seeds"])]
+        for key in keys:
+            stat = data["stats"][key]
+            per_seed = " | ".join(f"{data['per_seed'][str(s)].get(key, float('nan')):.4g}" for s in data["seeds"])
+            lines.append(f"| {key} | {stat['mean']:.4g} | {stat['std']:.4g} | {per_seed} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _plot_sweep(summary: dict[str, Any], path: Path, window: int = 100) -> None:
+    """Training curves (moving mean of each run's first agent's discounted return), mean ± std per point."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        import numpy as np
+    except ImportError:  # plots are optional ([plot] extra); the tables are written regardless
+        return
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for point, data in summary["points"].items():
+        curves = []
+        for run_dir in data["run_dirs"].values():
+            rows = [json.loads(x) for x in (Path(run_dir) / "metrics.jsonl").read_text().splitlines() if x]
+            rows = [r for r in rows if r["kind"] == "episode"]
+            key = next((k for k in rows[0] if k.startswith("discounted/")), None) if rows else None
+            if key is None:
+                continue
+            values = np.array([r[key] for r in rows], dtype=float)
+            width = min(window, len(values))
+            curves.append(np.convolve(values, np.ones(width) / width, mode="valid"))
+        if not curves:
+            continue
+        length = min(len(c) for c in curves)
+        stack = np.stack([c[:length] for c in curves])
+        x = np.arange(length) + min(window, length)
+        mean, std = stack.mean(axis=0), stack.std(axis=0)
+        ax.plot(x, mean, label=f"{point} ({key})")
+        ax.fill_between(x, mean - std, mean + std, alpha=0.2)
+    ax.set_xlabel("training episode")
+    ax.set_ylabel(f"discounted return, moving mean of {window}")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run_sweep(
+    config: str | None, seeds: Sequence[int], grid: Sequence[tuple[str, list[str]]], out: str | Path,
+    backend: str = "local", address: str | None = None, workers: int | None = None,
+    overrides: Sequence[str] = (), stream: Any = None,
+) -> dict[str, Any]:  # fmt: skip
+    """Plan, run (skipping finished runs, resuming interrupted ones) and summarise a sweep."""
+    jobs = plan_sweep(config, seeds, grid, out, overrides)
+    stream = stream or sys.stderr
+    done = {"count": 0}
+
+    def report(index: int, job: dict[str, Any], result: dict[str, Any], seconds: float) -> None:
+        done["count"] += 1
+        print(f"[{done['count']}/{len(jobs)}] {job['label']}: {result['status']} in {seconds:.0f} s", file=stream,
+              flush=True)  # fmt: skip
+
+    results = run_jobs(train_run, jobs, workers=workers, backend=backend, address=address, on_done=report)
+    return summarise_sweep(results, out)
