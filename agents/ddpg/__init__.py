@@ -3,10 +3,22 @@
 The registry's entry point (``learners.<name>.type: ddpg`` in a run config): :class:`Config` and
 :func:`build`. Modules: :mod:`~agents.ddpg.networks` (actor and critic), :mod:`~agents.ddpg.replay`
 (the replay buffer), :mod:`~agents.ddpg.actions` (the map onto the action Box and exploration),
-:mod:`~agents.ddpg.update` (one mini-batch update), :mod:`~agents.ddpg.learner` (the learner). The
-algorithm and every parameter are described in ``docs/agents/ddpg.md``.
+:mod:`~agents.ddpg.update` (one mini-batch update), :mod:`~agents.ddpg.learner` (the learner),
+:mod:`~agents.ddpg.validation` (the free-kick paper's validation protocol, ``marl validate``) and
+:mod:`~agents.ddpg.reproduce` (``marl reproduce ddpg``). The algorithm and every parameter are described
+in ``docs/agents/ddpg.md``; results in ``docs/results/ddpg.md``.
 """
 
-from agents.ddpg.learner import Config, DDPGLearner, build
+from typing import Any
 
 __all__ = ["Config", "DDPGLearner", "build"]
+
+
+def __getattr__(name: str) -> Any:
+    # Lazy, so that importing agents.ddpg.reproduce or .validation (e.g. for `marl --help`) needs no torch:
+    # torch is an optional extra, and the envs, GraWoLF and the CLI work without it.
+    if name in __all__:
+        from agents.ddpg import learner
+
+        return getattr(learner, name)
+    raise AttributeError(f"module 'agents.ddpg' has no attribute {name!r}")
