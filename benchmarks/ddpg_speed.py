@@ -45,14 +45,17 @@ JAL_CONFIG = "configs/free_kick/ddpg_jal.yaml"
 class Side:
     name: str
     episodes: int = 0
-    steps: int = 0  # env steps (ours) or team decisions (SB3's gym steps) played in measured rounds
+    steps: int = 0  # env time steps (1 s each) played in measured rounds
+    simulated: float = 0.0  # simulated seconds played
     seconds: float = 0.0  # wall-clock
     cpu_seconds: float = 0.0  # this process's CPU time: what a shared machine's load does not inflate
     rates: list | None = None
 
-    def add(self, episodes: int, steps: int, seconds: float, cpu_seconds: float) -> None:
+    def add(self, played: tuple[int, int, float], seconds: float, cpu_seconds: float) -> None:
+        episodes, steps, simulated = played
         self.episodes += episodes
         self.steps += steps
+        self.simulated += simulated
         self.seconds += seconds
         self.cpu_seconds += cpu_seconds
         self.rates = [*(self.rates or []), episodes / seconds]
@@ -86,13 +89,13 @@ class Ours:
         self.trainer = Trainer(config, progress=False)
         self.learner = self.trainer.runner.learner("team")
 
-    def train(self, episodes: int) -> tuple[int, int]:
-        """Train ``episodes`` more; returns (episodes, env steps)."""
+    def train(self, episodes: int) -> tuple[int, int, float]:
+        """Train ``episodes`` more; returns (episodes, env steps, simulated seconds)."""
         before = len(self.trainer.history)
         self.trainer.config.train.episodes += episodes
         self.trainer.run()
         rows = self.trainer.history[before:]
-        return len(rows), sum(row["steps"] for row in rows)
+        return len(rows), sum(row["steps"] for row in rows), sum(row["time"] for row in rows)
 
     def warm_up(self) -> int:
         played = 0
@@ -135,17 +138,28 @@ class Peer:
         )
         self._started = False
 
-    def train(self, episodes: int) -> tuple[int, int]:
-        from stable_baselines3.common.callbacks import StopTrainingOnMaxEpisodes
+    def train(self, episodes: int) -> tuple[int, int, float]:
+        """Train ``episodes`` more; returns (episodes, env steps, simulated seconds) like :meth:`Ours.train`."""
+        from stable_baselines3.common.callbacks import BaseCallback, StopTrainingOnMaxEpisodes
 
-        before = self.model.num_timesteps
+        class Played(BaseCallback):
+            # The view's info["duration"] is the env time steps one decision covered.
+            steps, simulated = 0, 0.0
+
+            def _on_step(self) -> bool:
+                for info, done in zip(self.locals["infos"], self.locals["dones"], strict=True):
+                    self.steps += info.get("duration", 1)
+                    self.simulated += info.get("time", 0.0) if done else 0.0
+                return True
+
+        played = Played()
         self.model.learn(
             total_timesteps=10**9,
-            callback=StopTrainingOnMaxEpisodes(max_episodes=episodes),
+            callback=[StopTrainingOnMaxEpisodes(max_episodes=episodes), played],
             reset_num_timesteps=not self._started,
         )
         self._started = True
-        return episodes, self.model.num_timesteps - before
+        return episodes, played.steps, played.simulated
 
     def warm_up(self) -> int:
         played = 0
@@ -193,6 +207,40 @@ def update_only(repeats: int) -> dict:
     return {name: min(values) for name, values in samples.items()}
 
 
+def compare(episodes: int, rounds: int, seed: int = 0, later: str | None = None) -> dict:
+    """The side-by-side training comparison (see the module docstring); the figures and the sides."""
+    import stable_baselines3
+
+    torch.set_num_threads(1)
+    paper = Ours(seed, paper_exploration=True, resume_from=later)
+    runners = {"ours": Ours(seed), "sb3": Peer(seed), "paper": paper}
+    warm = {key: runner.warm_up() for key, runner in runners.items()}
+    sides = {
+        "ours": Side("ours: marl DDPG-JAL on free_kick_v0"),
+        "sb3": Side("SB3 DDPG on FreeKickJAL-v0"),
+        "paper": Side("ours, paper's exploration" + (f", from episode {paper.trainer.episode}" if later else "")),
+    }
+    for _ in range(rounds):
+        for key, runner in runners.items():
+            start, cpu_start = time.perf_counter(), time.process_time()
+            played = runner.train(episodes)
+            sides[key].add(played, time.perf_counter() - start, time.process_time() - cpu_start)
+    rate = {k: s.episodes / s.seconds for k, s in sides.items()}
+    cpu_rate = {k: s.episodes / s.cpu_seconds for k, s in sides.items()}
+    return {
+        "sides": sides,
+        "episodes_per_second": rate,
+        "episodes_per_cpu_second": cpu_rate,
+        "ratio": rate["ours"] / rate["sb3"],
+        "cpu_ratio": cpu_rate["ours"] / cpu_rate["sb3"],
+        "round_rates": {k: s.rates for k, s in sides.items()},
+        "steps_per_episode": {k: s.steps / s.episodes for k, s in sides.items()},
+        "warm_up_episodes": warm,
+        "projected_400k_hours": FULL_RUN_EPISODES / cpu_rate["paper"] / 3600,
+        "stable_baselines3": stable_baselines3.__version__,
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--episodes", type=int, default=400, help="training episodes per round (default 400)")
@@ -213,51 +261,20 @@ def main() -> None:
             print(f"{name:9s} {ms:6.2f} ms per batch-4000 update")
         print(f"SB3 / fused: {result['update_ms']['sb3'] / result['update_ms']['fused']:.2f}x")
     else:
-        import stable_baselines3
-
-        info["stable_baselines3"] = stable_baselines3.__version__
-        paper = Ours(args.seed, paper_exploration=True, resume_from=args.later)
-        runners = {"ours": Ours(args.seed), "sb3": Peer(args.seed), "paper": paper}
-        warm = {key: runner.warm_up() for key, runner in runners.items()}
-        sides = {
-            "ours": Side("ours: marl DDPG-JAL on free_kick_v0"),
-            "sb3": Side("SB3 DDPG on FreeKickJAL-v0"),
-            "paper": Side(
-                "ours, paper's exploration" + (f", from episode {paper.trainer.episode}" if args.later else "")
-            ),
-        }
-        for _ in range(args.rounds):
-            for key, runner in runners.items():
-                start, cpu_start = time.perf_counter(), time.process_time()
-                episodes, steps = runner.train(args.episodes)
-                sides[key].add(episodes, steps, time.perf_counter() - start, time.process_time() - cpu_start)
-        rate = {k: s.episodes / s.seconds for k, s in sides.items()}
-        cpu_rate = {k: s.episodes / s.cpu_seconds for k, s in sides.items()}
-        ratio = rate["ours"] / rate["sb3"]
-        cpu_ratio = cpu_rate["ours"] / cpu_rate["sb3"]
-        hours = FULL_RUN_EPISODES / cpu_rate["paper"] / 3600
-        result = {
-            "episodes_per_second": rate,
-            "episodes_per_cpu_second": cpu_rate,
-            "cpu_ratio": cpu_ratio,
-            "round_rates": {k: s.rates for k, s in sides.items()},
-            "steps_per_episode": {k: s.steps / s.episodes for k, s in sides.items()},
-            "warm_up_episodes": warm,
-            "ratio": ratio,
-            "projected_400k_hours": hours,
-            **info,
-        }
-        for key, side in sides.items():
+        result = {**compare(args.episodes, args.rounds, args.seed, args.later), **info}
+        rate, cpu_rate = result["episodes_per_second"], result["episodes_per_cpu_second"]
+        for key, side in result.pop("sides").items():
             rounds = ", ".join(f"{r:.1f}" for r in side.rates)
             median = statistics.median(side.rates)
             print(
                 f"{side.name:45s} {rate[key]:7.1f} episodes/s (rounds: {rounds}; median {median:.1f}; "
                 f"{cpu_rate[key]:.1f} per CPU second), "
-                f"{result['steps_per_episode'][key]:.2f} {'decisions' if key == 'sb3' else 'env steps'} per episode"
+                f"{result['steps_per_episode'][key]:.2f} env steps per episode"
             )
+        ratio, hours = result["ratio"], result["projected_400k_hours"]
         verdict = "meets" if ratio >= TARGET_RATIO else "misses"
         print(
-            f"ratio ours / SB3: {ratio:.2f}x wall-clock, {cpu_ratio:.2f}x CPU time "
+            f"ratio ours / SB3: {ratio:.2f}x wall-clock, {result['cpu_ratio']:.2f}x CPU time "
             f"({verdict} the {TARGET_RATIO}x target)"
         )
         verdict = "meets" if hours < TARGET_FULL_RUN_HOURS else "misses"

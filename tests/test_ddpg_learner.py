@@ -86,8 +86,7 @@ def test_save_load_and_resume_reproduce_training_exactly(tmp_path, impl):
     half = mpe_config(episodes=3, update_impl=impl)
     Trainer(load_run_config(data=half), tmp_path / "resumed", progress=False).run()
     resumed = Trainer.resume(tmp_path / "resumed", episodes=6, progress=False).run()
-    strip = [{k: v for k, v in row.items()} for row in whole.history]
-    assert resumed.history == strip
+    assert resumed.history == whole.history
     assert (tmp_path / "whole" / "metrics.jsonl").read_text() == (tmp_path / "resumed" / "metrics.jsonl").read_text()
     # and the learner states are bit-identical
     a = Trainer.resume(tmp_path / "whole", progress=False).runner.learner("ddpg").state_dict()

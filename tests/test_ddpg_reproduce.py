@@ -25,12 +25,14 @@ def test_reproduce_ddpg_runs_every_seed_and_writes_table_curves_and_trajectories
     argv = ["reproduce", "ddpg", "--out", str(out)] + [arg for item in TINY for arg in ("--set", item)]
     assert main(argv) == 0
     printed = capsys.readouterr().out
-    assert "| IL | 2 | 4 | 0/2 |" in printed and "| JAL | 2 | 4 |" in printed
+    assert "| IL | 2 x 4 | 0/2 |" in printed and "| JAL | 2 x 4 |" in printed
     results = json.loads((out / "results.json").read_text())
     assert set(results["runs"]) == {"il/seed_0", "il/seed_1", "jal/seed_0", "jal/seed_1"}
     for run in results["runs"].values():
         assert [episode for episode, _ in run["goal_rates"]] == [2, 4]
-    assert results["approaches"]["jal"]["runs"] == 2
+    jal = results["approaches"]["jal"]
+    assert jal["runs"] == 2 and sum(jal["final_outcomes"].values()) == 2 * 50  # final policies, team reward
+    assert results["runs"]["il/seed_0"]["final_team_validation"]["return_kind"] == "team"
     for name in ("table.md", "goal_rate.png", "training_return.png", "trajectory_il.png", "trajectory_jal.png"):
         assert (out / name).stat().st_size > 0, name
     assert (out / "il" / "seed_0" / "checkpoints" / "ep_00000004.ckpt").exists()
@@ -44,12 +46,14 @@ def test_reproduce_ddpg_runs_every_seed_and_writes_table_curves_and_trajectories
 
 
 def test_best_run_prefers_success_then_goal_rate():
-    def verdict(success, final, best, converged):
-        return RunValidation(success, converged, final, best, None, 10, 2000)
+    def verdict(success, final, best, converged, final_return=0.0):
+        return RunValidation(success, converged, final, best, None, 10, 2000, final_return)
 
-    runs = {0: verdict(False, 0.4, 0.6, None), 1: verdict(True, 0.9, 1.0, 1800), 2: verdict(True, 1.0, 1.0, 1200)}
-    assert best_run(runs) == 2
+    runs = {0: verdict(False, 0.4, 0.6, None), 1: verdict(True, 1.0, 1.0, 1800), 2: verdict(True, 1.0, 1.0, 1200)}
+    assert best_run(runs) == 2  # both perfect: the earlier convergence
     assert best_run({0: verdict(False, 0.0, 0.0, None), 3: verdict(False, 0.1, 0.1, None)}) == 3
+    no_goals = {0: verdict(False, 0.0, 0.0, None, 1.0), 1: verdict(False, 0.0, 0.0, None, 3.5)}
+    assert best_run(no_goals) == 1  # nobody scores: the highest return
     assert best_run({}) is None
     assert PAPER["il"]["successes"] == 2 and PAPER["jal"]["successes"] == 6
 

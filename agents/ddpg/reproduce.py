@@ -16,8 +16,8 @@ finished one is left alone. Then :func:`summarise` writes into ``OUT``:
 - ``trajectory_il.png``, ``trajectory_jal.png``: one validation episode of the best run of each approach,
   like the paper's figures 3b and 4b.
 
-The paper's budget is 400 000 episodes a run, 10 runs each (``--full``): about 28 core-hours at the
-measured ~80 training episodes per core-second, a job for a cluster. The default config
+The paper's budget is 400 000 episodes a run, 10 runs each (``--full``): 25-28 core-hours at the
+measured 80-90 training episodes per core-second, a job for a cluster. The default config
 (``configs/free_kick/reproduce_ddpg.yaml``: 10 seeds x 50 000 episodes, 2 runs at a time) is sized for
 about 2 hours on this 2-core machine; ``docs/results/ddpg.md`` shows what such budgets give.
 """
@@ -30,7 +30,7 @@ import math
 import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -39,11 +39,13 @@ import numpy as np
 
 from agents.config import ConfigError, apply_overrides, from_dict, load_run_config, param, read_yaml
 from agents.ddpg.validation import (
+    VALIDATION_EPISODES,
     RunValidation,
     Validation,
     checkpoint_episode,
     judge_run,
     read_history,
+    validate_run,
     validations_from_history,
 )
 from agents.sweep import run_jobs
@@ -172,6 +174,16 @@ class ApproachSummary:
     best_goal_rates: list[float]
     first_goal_episodes: list[int | None]
     episodes: list[int]
+    final_team_returns: list[float]  # each final policy's mean team return over 50 validation episodes
+    final_outcomes: dict[str, int]  # their outcomes, summed over the runs
+
+
+def _total_outcomes(validations: Iterable[Validation]) -> dict[str, int]:
+    total: dict[str, int] = {}
+    for validation in validations:
+        for outcome, count in validation.outcomes.items():
+            total[outcome] = total.get(outcome, 0) + count
+    return dict(sorted(total.items()))
 
 
 def _train_returns(rows: list[dict[str, Any]], approach: str) -> tuple[np.ndarray, np.ndarray]:
@@ -192,8 +204,9 @@ def summarise(config: ReproduceConfig, out: str | Path, plots: bool = True) -> d
     histories: dict[str, dict[int, list[Validation]]] = {}
     returns: dict[str, dict[int, tuple[np.ndarray, np.ndarray]]] = {}
     verdicts: dict[str, dict[int, RunValidation]] = {}
+    team_returns: dict[str, dict[int, Validation]] = {}
     for approach in config.approaches:
-        histories[approach], returns[approach], verdicts[approach] = {}, {}, {}
+        histories[approach], returns[approach], verdicts[approach], team_returns[approach] = {}, {}, {}, {}
         for seed in config.seeds:
             run_dir = run_dir_of(out, approach, seed)
             if not (run_dir / "metrics.jsonl").exists():
@@ -204,8 +217,12 @@ def summarise(config: ReproduceConfig, out: str | Path, plots: bool = True) -> d
             verdict = judge_run(validations)
             histories[approach][seed], verdicts[approach][seed] = validations, verdict
             returns[approach][seed] = _train_returns(rows, approach)
+            # The final policy once more on the team reward: IL and JAL compared on the same return.
+            final, _ = validate_run(run_dir, episodes=VALIDATION_EPISODES)
+            team_returns[approach][seed] = final
             results["runs"][f"{approach}/seed_{seed}"] = {
                 **verdict.as_dict(),
+                "final_team_validation": asdict(final),
                 "goal_rates": [[v.episode, v.goal_rate] for v in validations],
                 "validation_returns": [[v.episode, v.mean_return] for v in validations],
             }
@@ -222,6 +239,8 @@ def summarise(config: ReproduceConfig, out: str | Path, plots: bool = True) -> d
             best_goal_rates=[v.best_goal_rate for v in found.values()],
             first_goal_episodes=[v.first_goal_episode for v in found.values()],
             episodes=[v.last_episode for v in found.values()],
+            final_team_returns=[team_returns[approach][seed].mean_return for seed in found],
+            final_outcomes=_total_outcomes(team_returns[approach][seed] for seed in found),
         )
         results["approaches"][approach] = asdict(summary)
     (out / "results.json").write_text(json.dumps(results, indent=1))
@@ -230,7 +249,7 @@ def summarise(config: ReproduceConfig, out: str | Path, plots: bool = True) -> d
         _plot_goal_rates(histories, out / "goal_rate.png")
         _plot_returns(returns, config.return_window, out / "training_return.png")
         for approach in config.approaches:
-            best = best_run(verdicts.get(approach, {}))
+            best = best_run(verdicts.get(approach, {}), team_returns.get(approach))
             if best is not None:
                 path = plot_best_trajectory(run_dir_of(out, approach, best), out / f"trajectory_{approach}.png")
                 results["approaches"][approach]["trajectory"] = {"seed": best, "plot": str(path)}
@@ -238,14 +257,17 @@ def summarise(config: ReproduceConfig, out: str | Path, plots: bool = True) -> d
     return results
 
 
-def best_run(verdicts: dict[int, RunValidation]) -> int | None:
-    """The seed of the best run: converged first, then the highest final, then best goal rate."""
+def best_run(verdicts: dict[int, RunValidation], team: dict[int, Validation] | None = None) -> int | None:
+    """The seed of the best run: converged (earliest first), then the highest final and best goal rate,
+    then (when no run scores) the highest final team return in ``team``, the policy that came closest."""
     if not verdicts:
         return None
 
     def key(seed: int) -> tuple:
         v = verdicts[seed]
-        return (v.success, v.final_goal_rate, v.best_goal_rate, -(v.convergence_episode or math.inf), -seed)
+        closest = team[seed].mean_return if team and seed in team else v.final_return
+        converged = -(v.convergence_episode if v.convergence_episode is not None else math.inf)
+        return (v.success, v.final_goal_rate, v.best_goal_rate, converged, closest, -seed)
 
     return max(verdicts, key=key)
 
@@ -253,20 +275,21 @@ def best_run(verdicts: dict[int, RunValidation]) -> int | None:
 def format_table(results: dict[str, Any]) -> str:
     """The success-rate table (Markdown), measured beside the paper."""
     lines = [
-        "| approach | runs | episodes per run | perfect validation (goal rate 1.0) | mean convergence episode "
-        "| final goal rates | best goal rates | paper |",
+        "| approach | runs x episodes | perfect validation (goal rate 1.0) | mean convergence episode "
+        "| final goal rates | final policies' team return (50 episodes) | their outcomes | paper (10 x 400 000) |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for approach, s in results["approaches"].items():
         paper = PAPER[approach]
         conv = f"{s['mean_convergence_episode']:.0f}" if s["mean_convergence_episode"] is not None else "-"
         finals = ", ".join(f"{x:.2f}" for x in s["final_goal_rates"])
-        bests = ", ".join(f"{x:.2f}" for x in s["best_goal_rates"])
-        episodes = sorted(set(s["episodes"]))
+        team = np.array(s["final_team_returns"])
+        outcomes = ", ".join(f"{k} {v}" for k, v in s["final_outcomes"].items())
+        episodes = "/".join(map(str, sorted(set(s["episodes"]))))
         lines.append(
-            f"| {approach.upper()} | {s['runs']} | {', '.join(map(str, episodes))} | {s['successes']}/{s['runs']} "
-            f"| {conv} | {finals} | {bests} | {paper['successes']}/{paper['runs']} perfect, converged after "
-            f"{paper['convergence']} episodes; {paper['finals']} (400 000 episodes per run) |"
+            f"| {approach.upper()} | {s['runs']} x {episodes} | {s['successes']}/{s['runs']} | {conv} | {finals} "
+            f"| {team.mean():.2f} ± {team.std():.2f} | {outcomes} | {paper['successes']}/{paper['runs']} perfect, "
+            f"converged after {paper['convergence']} episodes; {paper['finals']} |"
         )
     return "\n".join(lines) + "\n"
 

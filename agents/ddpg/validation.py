@@ -91,6 +91,7 @@ class RunValidation:
     first_goal_episode: int | None  # first validation with any goal
     validations: int
     last_episode: int
+    final_return: float = float("nan")  # mean return of the last validation (its return_kind)
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -110,6 +111,7 @@ def judge_run(validations: Sequence[Validation]) -> RunValidation:
         first_goal_episode=first_goal,
         validations=len(validations),
         last_episode=validations[-1].episode,
+        final_return=validations[-1].mean_return,
     )
 
 

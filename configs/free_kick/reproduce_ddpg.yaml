@@ -1,10 +1,10 @@
 # `marl reproduce ddpg`: the free-kick paper's experiment (IL and JAL, 10 runs each, validation every
 # 200 episodes on 50 seeded episodes with exploration off), on a budget this 2-core machine can afford.
 #
-# The paper trained 400 000 episodes per run. One run trains at about 80 episodes per second of one core
-# (benchmarks/ddpg_speed.py: 90 early on, 78 from a JAL policy 25 000 episodes in), so the paper's 20
-# runs x 400 000 episodes are about 28 core-hours: use `--full` (or `--set episodes=400000`) where there
-# is a cluster's worth of time. This default, 20 runs x 50 000 episodes, 2 at a time, is about 1 M
+# The paper trained 400 000 episodes per run. One run trains at 80-90 episodes per second of one core
+# (benchmarks/ddpg_speed.py, from a JAL policy 25 000 episodes in), so the paper's 20 runs x 400 000
+# episodes are 25-28 core-hours: use `--full` (or `--set episodes=400000`) where there is a cluster's
+# worth of time. This default, 20 runs x 50 000 episodes, 2 at a time, is about 1 M
 # episodes: roughly 2 hours on this 2-core machine when nothing else runs on it (longer when shared). It
 # shows the early learning stages, not the paper's final success rates (see docs/results/ddpg.md).
 il_config: configs/free_kick/ddpg_il.yaml
