@@ -101,3 +101,24 @@ def test_cli_sweep_writes_a_summary_and_skips_finished_runs(tmp_path, capsys):
     assert main(args) == 0
     assert "skipped (finished)" in capsys.readouterr().out
     assert (tmp_path / "summary.json").read_text() == first
+
+
+def test_reproduce_ddpg_takes_the_ray_backend_and_gives_the_local_results(tmp_path):
+    pytest.importorskip("ray")
+    pytest.importorskip("torch")
+    tiny = [
+        "seeds=[0]",
+        "episodes=4",
+        "checkpoint_every=2",
+        "return_window=2",
+        "run_overrides=[eval.every=2, eval.episodes=2, 'learners.*.config.batch_size=32', "
+        "'learners.*.config.learning_starts=32', 'learners.*.config.buffer_size=1000']",
+    ]
+    sets = [arg for item in tiny for arg in ("--set", item)]
+    for backend in ("local", "ray"):
+        out = tmp_path / backend
+        assert main(["reproduce", "ddpg", "--out", str(out), "--no-plots", "--backend", backend, *sets]) == 0
+    for run in ("il/seed_0", "jal/seed_0"):
+        assert (
+            run_files(tmp_path / "local" / run)["metrics.jsonl"] == run_files(tmp_path / "ray" / run)["metrics.jsonl"]
+        )

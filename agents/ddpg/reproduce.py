@@ -48,7 +48,7 @@ from agents.ddpg.validation import (
     validate_run,
     validations_from_history,
 )
-from agents.sweep import run_jobs
+from agents.sweep import BACKENDS, run_jobs
 from agents.trainer import Runner, Trainer
 
 APPROACHES = ("il", "jal")
@@ -123,7 +123,13 @@ def _train_one(job: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def run_all(config: ReproduceConfig, out: str | Path, stream: Any = None) -> list[dict[str, Any]]:
+def run_all(
+    config: ReproduceConfig,
+    out: str | Path,
+    stream: Any = None,
+    backend: str = "local",
+    address: str | None = None,
+) -> list[dict[str, Any]]:
     """Train (or resume) every run of ``config`` into ``out``, ``config.jobs`` at a time; a record per run."""
     out, stream = Path(out), stream or sys.stdout
     for approach in config.approaches:
@@ -160,7 +166,7 @@ def run_all(config: ReproduceConfig, out: str | Path, stream: Any = None) -> lis
             flush=True,
         )
 
-    return run_jobs(_train_one, jobs, workers=config.jobs, on_done=report)
+    return run_jobs(_train_one, jobs, workers=config.jobs, on_done=report, backend=backend, address=address)
 
 
 # -- the summary ------------------------------------------------------------------------------------
@@ -395,6 +401,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=None, help="runs in parallel (default: the config's jobs)")
     parser.add_argument("--full", action="store_true", help="the paper's budget: 400000 episodes per run, 10 seeds")
     parser.add_argument("--summarise-only", action="store_true", help="only rebuild the table and plots from OUT")
+    parser.add_argument(
+        "--backend", choices=BACKENDS, default="local", help="local process pool, or a Ray task per run"
+    )
+    parser.add_argument(
+        "--address", help="Ray cluster address for --backend ray (default: $RAY_ADDRESS or a local Ray)"
+    )
     parser.add_argument("--no-plots", action="store_true", help="write results.json and table.md only")
 
 
@@ -411,7 +423,7 @@ def run_from_args(args: argparse.Namespace, stream: Any = None) -> int:
     config = load_reproduce_config(path, overrides)
     out = Path(args.out)
     if not args.summarise_only:
-        run_all(config, out, stream)
+        run_all(config, out, stream, backend=args.backend, address=args.address)
     results = summarise(config, out, plots=not args.no_plots)
     print(format_table(results), file=stream)
     print(f"results in {out}/ (results.json, table.md{', figures' if not args.no_plots else ''})", file=stream)
