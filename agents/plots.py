@@ -117,14 +117,13 @@ def bar_chart(
         stds = [groups[g].get(bar, (math.nan, 0.0))[1] for g in group_names]
         ax.bar(xs, means, width * 0.95, yerr=stds, capsize=3, label=bar)
     for label, value in (reference or {}).items():
-        ax.axhline(value, linestyle="--", color="grey", linewidth=1)
-        ax.text(-0.45, value, f"{label} {value:.2f}", va="bottom", ha="left", fontsize=8, color="grey")
+        ax.axhline(value, linestyle="--", color="grey", linewidth=1, label=f"{label} ({value:.2f})")
     ax.set_xticks(range(len(group_names)), group_names)
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.set_ylim(0, 1)
     ax.grid(axis="y", alpha=0.3)
-    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=len(bar_names), frameon=False)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=3, frameon=False)
     if gamma is not None:
         log_gamma = math.log(gamma)
 

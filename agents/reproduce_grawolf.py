@@ -6,12 +6,15 @@ For each variant (``wolf``, ``slow``, ``fast``) and seed:
 2. against the random policy, ``eval_episodes`` trials (1000) each: learned attacker v random defender
    (L v R), random v learned (R v L), and random v random (R v R, once per seed);
 3. challengers: each side is frozen at every freeze point (3000, 3500, 4000 trials) and a fresh GraWoLF
-   learner of the same variant trains ``challenger_episodes`` trials (4000) against it, then the pair is
-   evaluated; the mean over the three freeze points is that side's worst case.
+   learner trains ``challenger_episodes`` trials (4000) against it, then the pair is evaluated; the mean
+   over the three freeze points is that side's worst case. The challenger is the ``wolf`` variant for
+   every policy by default (one challenger algorithm, so the variants' worst cases are comparable);
+   ``challenger_variant="same"`` gives each policy a challenger of its own variant.
 
-Every run is an ordinary run directory under ``OUT`` (``train/``, ``challenge/``; evaluations as JSON
-under ``eval/``), the jobs fan out over the local cores with :func:`agents.sweep.run_jobs`, and a rerun
-skips whatever is finished (an interrupted training run resumes from its checkpoint). The summary goes to
+Every run is an ordinary run directory under ``OUT`` (``train/``; ``challenge/``, named by the frozen
+side, the freeze point and the challenger's variant; evaluations as JSON under ``eval/``), the jobs fan
+out over the local cores with :func:`agents.sweep.run_jobs`, and a rerun skips whatever is finished (an
+interrupted training run resumes from its checkpoint). The summary goes to
 ``OUT/results.json`` and ``OUT/results.md``, the bar charts to ``OUT/figure2.png`` (v random) and
 ``OUT/figure3.png`` (challengers), the self-play learning curves to ``OUT/self_play.png``. The number
 reported for a matchup is the attacker's expected discounted reward (gamma 0.8 per second, so
@@ -33,7 +36,7 @@ import numpy as np
 
 from agents.config import apply_overrides, dump_yaml, load_run_config, run_config_from_dict, to_dict
 from agents.evaluation import challenge, evaluate, policy_config, random_like
-from agents.sweep import print_progress, run_jobs
+from agents.sweep import BACKENDS, print_progress, run_jobs
 from agents.trainer import Trainer
 
 VARIANTS = ("wolf", "slow", "fast")
@@ -54,6 +57,7 @@ class Protocol:
     freeze_at: tuple[int, ...] = (3000, 3500, 4000)
     challenger_episodes: int = 4000
     eval_episodes: int = 1000
+    challenger_variant: str = "wolf"  # the challengers' GraWoLF variant, or "same" as the frozen policy's
     config: str | None = None  # base run config (None: the embedded GraWoLF default)
     overrides: tuple[str, ...] = ()  # --set items applied to the base config
     workers: int | None = None
@@ -65,6 +69,8 @@ class Protocol:
         for name in ("seeds", "episodes", "challenger_episodes", "eval_episodes"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+        if self.challenger_variant not in (*VARIANTS, "same"):
+            raise ValueError(f"challenger_variant {self.challenger_variant!r}: expected one of {(*VARIANTS, 'same')}")
         bad = [f for f in self.freeze_at if not 1 <= f <= self.episodes]
         if bad or not self.freeze_at:
             raise ValueError(f"freeze points {list(self.freeze_at)} must lie in 1..{self.episodes}")
@@ -130,6 +136,8 @@ def challenge_job(job: dict[str, Any]) -> dict[str, Any]:
     config.name = job["label"]
     config.train.progress = "off"
     config.checkpoint.keep_at = []
+    if job.get("challenger_variant", "same") != "same":
+        config.learners[challenger].config.variant = job["challenger_variant"]
     summary = challenge(config, job["episodes"], job["eval_episodes"], job["eval_seed"], run_dir=run_dir)
     summary["frozen"] = job["frozen"]
     summary["frozen_checkpoint"] = str(path)
@@ -145,8 +153,13 @@ def _write_json(path: Path, data: Any) -> None:
 
 
 # -- the protocol -----------------------------------------------------------------------------------
-def run(protocol: Protocol, out: str | Path, stream: Any = None) -> dict[str, Any]:
-    """Run (or finish) the whole protocol under ``out``; returns the summary."""
+def run(
+    protocol: Protocol, out: str | Path, stream: Any = None, backend: str = "local", address: str | None = None
+) -> dict[str, Any]:
+    """Run (or finish) the whole protocol under ``out``; returns the summary.
+
+    ``backend``/``address``: where the runs go (:func:`agents.sweep.run_jobs`: local cores or Ray).
+    """
     protocol.validate()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -180,15 +193,20 @@ def run(protocol: Protocol, out: str | Path, stream: Any = None) -> dict[str, An
         for seed in seeds
     ]
     started = time.perf_counter()
-    shares = run_jobs(train_job, train_jobs, protocol.workers, on_done=print_progress(len(train_jobs), stream))
+    shares = run_jobs(
+        train_job, train_jobs, protocol.workers, on_done=print_progress(len(train_jobs), stream),
+        backend=backend, address=address,
+    )  # fmt: skip
     timings["self_play_s"] = time.perf_counter() - started
 
     second: list[tuple[str, dict[str, Any]]] = []
+    same = protocol.challenger_variant == "same"
+    challenger_of = {v: v if same else protocol.challenger_variant for v in protocol.variants}
     for job in train_jobs:
         variant, seed, run_dir = job["variant"], job["seed"], job["run_dir"]
         for frozen in SIDES:
             for index, episode in enumerate(protocol.freeze_at):
-                label = f"challenge {variant} seed {seed} {frozen}@{episode}"
+                label = f"challenge {variant} seed {seed} {frozen}@{episode} by {challenger_of[variant]}"
                 second.append(
                     (
                         "challenge",
@@ -200,8 +218,15 @@ def run(protocol: Protocol, out: str | Path, stream: Any = None) -> dict[str, An
                             "freeze": episode,
                             "source": run_dir,
                             "checkpoint": episode,
-                            "run_dir": str(out / "challenge" / variant / f"seed{seed}" / f"{frozen}_{episode}"),
+                            "run_dir": str(
+                                out
+                                / "challenge"
+                                / variant
+                                / f"seed{seed}"
+                                / f"{frozen}_{episode}_by_{challenger_of[variant]}"
+                            ),
                             "challenger_seed": 1000 + 100 * seed + 10 * SIDES.index(frozen) + index,
+                            "challenger_variant": protocol.challenger_variant,
                             "episodes": protocol.challenger_episodes,
                             "eval_episodes": protocol.eval_episodes,
                             "eval_seed": EVAL_SEED,
@@ -243,7 +268,10 @@ def run(protocol: Protocol, out: str | Path, stream: Any = None) -> dict[str, An
             )
         )
     started = time.perf_counter()
-    results = run_jobs(_dispatch, second, protocol.workers, on_done=print_progress(len(second), stream))
+    results = run_jobs(
+        _dispatch, second, protocol.workers, on_done=print_progress(len(second), stream),
+        backend=backend, address=address,
+    )  # fmt: skip
     timings["evaluations_and_challengers_s"] = time.perf_counter() - started
     summary = summarise(protocol, train_jobs, shares, second, results)
     summary["timings"] = timings
@@ -432,6 +460,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--challenger-episodes", type=int, default=4000, help="challenger training trials")
     parser.add_argument("--eval-episodes", type=int, default=1000, help="trials per evaluation (default 1000)")
+    parser.add_argument(
+        "--challenger-variant",
+        choices=(*VARIANTS, "same"),
+        default="wolf",
+        help="the challengers' GraWoLF variant (default wolf for every policy; 'same': the frozen policy's)",
+    )
     parser.add_argument("--config", default=None, help="base run config (default: the embedded GraWoLF config)")
     parser.add_argument(
         "--set",
@@ -442,6 +476,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="override a key of the base config (repeatable)",
     )
     parser.add_argument("--workers", type=int, default=None, help="processes (default: every core)")
+    parser.add_argument("--backend", choices=BACKENDS, default="local", help="local pool, or a Ray task per run")
+    parser.add_argument("--address", help="Ray cluster for --backend ray (default: $RAY_ADDRESS or a local Ray)")
 
 
 def run_from_args(args: argparse.Namespace) -> int:
@@ -455,12 +491,13 @@ def run_from_args(args: argparse.Namespace) -> int:
         freeze_at=tuple(freeze),
         challenger_episodes=args.challenger_episodes,
         eval_episodes=args.eval_episodes,
+        challenger_variant=args.challenger_variant,
         config=args.config,
         overrides=tuple(args.overrides),
         workers=args.workers,
     )
     started = time.perf_counter()
-    summary = run(protocol, args.out)
+    summary = run(protocol, args.out, backend=args.backend, address=args.address)
     print(markdown_table(summary))
     print(
         f"total wall time {time.perf_counter() - started:.0f} s; results in {args.out}/results.md, "

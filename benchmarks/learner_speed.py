@@ -10,7 +10,8 @@ trainer's), and frozen GraWoLF policies (acting only, as evaluations and challen
 paper's 4000 trials took 6-7 hours of real time; the target is 1000x real time.
 
 Each learner is one function ``bench_<name>(args) -> dict``; ``main`` runs the selected ones and prints
-one table. Run it on an otherwise idle machine: the numbers are wall-clock.
+one table. Run it on an otherwise idle machine: the main numbers are wall-clock; the "per cpu s" column
+divides by the process's CPU time instead, which is less sensitive to other processes on the machine.
 """
 
 from __future__ import annotations
@@ -35,18 +36,18 @@ def _pin_one_core() -> None:
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
 
 
-def _train(overrides: list[str], episodes: int) -> tuple[float, float, int]:
-    """(wall seconds, simulated seconds, env steps) of ``episodes`` training episodes."""
+def _train(overrides: list[str], episodes: int) -> tuple[float, float, float, int]:
+    """(wall seconds, CPU seconds, simulated seconds, env steps) of ``episodes`` training episodes."""
     config = load_run_config(None, [f"train.episodes={episodes}", "eval.every=0", "train.progress=off", *overrides])
     trainer = Trainer(config)
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     history = trainer.run().history
-    wall = time.perf_counter() - started
+    wall, cpu = time.perf_counter() - started, time.process_time() - cpu
     rows = [r for r in history if r["kind"] == "episode"]
-    return wall, sum(r["time"] for r in rows), sum(r["steps"] for r in rows)
+    return wall, cpu, sum(r["time"] for r in rows), sum(r["steps"] for r in rows)
 
 
-def _frozen(trainer_overrides: list[str], train_episodes: int, episodes: int) -> tuple[float, float, int]:
+def _frozen(trainer_overrides: list[str], train_episodes: int, episodes: int) -> tuple[float, float, float, int]:
     """Trained GraWoLF policies acting only (no learning), as in evaluations."""
     config = load_run_config(
         None, [f"train.episodes={train_episodes}", "eval.every=0", "train.progress=off", *trainer_overrides]
@@ -54,10 +55,10 @@ def _frozen(trainer_overrides: list[str], train_episodes: int, episodes: int) ->
     trainer = Trainer(config)
     trainer.run()
     runner: Runner = trainer.runner
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     results = [runner.play(episode_seed(99, k), learn=False) for k in range(episodes)]
-    wall = time.perf_counter() - started
-    return wall, sum(r.time for r in results), sum(r.steps for r in results)
+    wall, cpu = time.perf_counter() - started, time.process_time() - cpu
+    return wall, cpu, sum(r.time for r in results), sum(r.steps for r in results)
 
 
 def bench_grawolf(args: argparse.Namespace) -> dict[str, Any]:
@@ -69,13 +70,15 @@ def bench_grawolf(args: argparse.Namespace) -> dict[str, Any]:
         ("GraWoLF self-play training", lambda: _train([], episodes)),
         ("GraWoLF frozen policies (evaluation)", lambda: _frozen([], episodes, episodes)),
     ):
-        wall, simulated, steps = measure()
+        wall, cpu, simulated, steps = measure()
         rows[label] = {
             "episodes": episodes,
             "wall_s": wall,
+            "cpu_s": cpu,
             "simulated_s": simulated,
             "steps": steps,
             "realtime_factor": simulated / wall,
+            "realtime_factor_cpu": simulated / cpu,
             "us_per_step": 1e6 * wall / steps,
         }
     train = rows["GraWoLF self-play training"]
@@ -86,7 +89,46 @@ def bench_grawolf(args: argparse.Namespace) -> dict[str, Any]:
     return {"learner": "grawolf", "env": "reach_circle_v0", "rows": rows}
 
 
-BENCHMARKS: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {"grawolf": bench_grawolf}
+def bench_ddpg(args: argparse.Namespace) -> dict[str, Any]:
+    """DDPG-JAL training on free_kick_v0 (the paper's schedule) beside SB3's DDPG on FreeKickJAL-v0.
+
+    The comparison of ``benchmarks/ddpg_speed.py`` (alternating rounds, one torch thread, the same
+    networks, batch, buffer, gamma, tau and learning rates, one gradient step per episode), with
+    ``--episodes`` split over three rounds per side. Target: 1.5x SB3's episodes per second.
+    """
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("ddpg_speed", Path(__file__).with_name("ddpg_speed.py"))
+    ddpg_speed = sys.modules["ddpg_speed"] = importlib.util.module_from_spec(spec)  # dataclasses look it up
+    spec.loader.exec_module(ddpg_speed)
+    result = ddpg_speed.compare(episodes=max(args.episodes // 3, 100), rounds=3)
+    rows = {}
+    for side in result["sides"].values():
+        rows[side.name] = {
+            "episodes": side.episodes,
+            "wall_s": side.seconds,
+            "cpu_s": side.cpu_seconds,
+            "simulated_s": side.simulated,
+            "steps": side.steps,
+            "realtime_factor": side.simulated / side.seconds,
+            "realtime_factor_cpu": side.simulated / side.cpu_seconds,
+            "us_per_step": 1e6 * side.seconds / side.steps,
+            "episodes_per_s": side.episodes / side.seconds,
+        }
+    ours, paper = rows[result["sides"]["ours"].name], rows[result["sides"]["paper"].name]
+    ours["note"] = (
+        f"{ours['episodes_per_s']:.1f} episodes/s: {result['ratio']:.2f}x SB3's "
+        f"({result['cpu_ratio']:.2f}x in CPU time; target {ddpg_speed.TARGET_RATIO}x)"
+    )
+    paper["note"] = (
+        f"{paper['episodes_per_s']:.1f} episodes/s; a 400 000-episode run projected at "
+        f"{result['projected_400k_hours']:.2f} h of one core (target < {ddpg_speed.TARGET_FULL_RUN_HOURS} h)"
+    )
+    return {"learner": "ddpg", "env": "free_kick_v0", "rows": rows}
+
+
+BENCHMARKS: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {"grawolf": bench_grawolf, "ddpg": bench_ddpg}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -103,12 +145,17 @@ def main(argv: list[str] | None = None) -> int:
         result = BENCHMARKS[name](args)
         results.append(result)
         print(f"\n{name} on {result['env']} (one core, {os.cpu_count()} cores on the machine)")
-        print(f"{'run':42s} {'episodes':>8s} {'wall s':>8s} {'sim s':>9s} {'x real time':>12s} {'us/step':>8s}")
+        print(
+            f"{'run':42s} {'episodes':>8s} {'wall s':>7s} {'cpu s':>7s} {'sim s':>8s} {'x real time':>11s} "
+            f"{'(per cpu s)':>11s} {'us/step':>8s}"
+        )
         for label, row in result["rows"].items():
             print(
-                f"{label:42s} {row['episodes']:8d} {row['wall_s']:8.2f} {row['simulated_s']:9.1f} "
-                f"{row['realtime_factor']:12.0f} {row['us_per_step']:8.1f}"
+                f"{label:42s} {row['episodes']:8d} {row['wall_s']:7.2f} {row['cpu_s']:7.2f} {row['simulated_s']:8.1f} "
+                f"{row['realtime_factor']:11.0f} {row['realtime_factor_cpu']:11.0f} {row['us_per_step']:8.1f}"
             )
+            if "note" in row:
+                print(f"{'':42s} {row['note']}")
             if "ratio_to_peer" in row:
                 print(
                     f"{'':42s} speed relative to the peer: {row['ratio_to_peer']:.2f}; the paper's 4000 trials "
