@@ -53,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
     sys.path.insert(0, str(script.parent))  # the scripts import their private helpers (_*.py) by name
     spec = importlib.util.spec_from_file_location(f"marl_bench_{script.stem}", script)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses (and pickling) look the module up by name
     spec.loader.exec_module(module)
     argv = sys.argv
     sys.argv = [str(script), *args.args]  # scripts that record their command line read sys.argv
