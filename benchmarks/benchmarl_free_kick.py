@@ -64,9 +64,12 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from marl_envs import free_kick_v0
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import free_kick_peers as peers
+
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
-VALIDATION_SEED = 1_000_000
+VALIDATION_SEED = peers.VALIDATION_SEED  # the same 50 episodes as every other free-kick peer
 MAX_STEPS = 20  # free_kick_v0's default episode cap, time steps
 GROUP = "attacker"
 NUMERIC_INFOS = ("ready", "duration", "credited", "time", "dt", "step")
@@ -291,14 +294,8 @@ LEARNERS = {
 
 
 def summarise(per_seed: list[dict]) -> dict:
-    rates = [r["goal_rate"] for r in per_seed]
-    returns = [r["mean_return"] for r in per_seed]
     return {
-        "goal_rate_mean": float(np.mean(rates)),
-        "goal_rate_std": float(np.std(rates)),
-        "return_mean": float(np.mean(returns)),
-        "return_std": float(np.std(returns)),
-        "wall_s_mean": float(np.mean([r["train_wall_s"] for r in per_seed])),
+        **peers.summarise(per_seed),
         "train_episodes_mean": float(np.mean([r["train_episodes"] for r in per_seed])),
     }
 
@@ -308,28 +305,7 @@ def markdown(results: dict) -> str:
         f"Free-kick, {results['episodes']} training episodes per run, seeds {results['seeds']}; validation goal "
         f"rate over {results['validation_episodes']} seeded episodes with exploration off, mean ± std over seeds.",
         "",
-        "**Independent learners (free_kick_v0), BenchMARL / TorchRL**",
-        "",
-        "| learner | final goal rate | per seed | validation return | most common outcome | train wall / run |",
-        "|---|---|---|---|---|---|",
-    ]
-    for label, data in results["learners"].items():
-        if "failed" in data:
-            lines.append(f"| {label} | failed: {data['failed']} | | | | |")
-            continue
-        s = data["summary"]
-        per_seed = ", ".join(f"{r['goal_rate']:.2f}" for r in data["per_seed"])
-        outcomes: dict[str, int] = {}
-        for r in data["per_seed"]:
-            for name, count in r["outcomes"].items():
-                outcomes[name] = outcomes.get(name, 0) + count
-        common = max(outcomes, key=outcomes.get) if outcomes else "-"
-        lines.append(
-            f"| {label} | {s['goal_rate_mean']:.2f} ± {s['goal_rate_std']:.2f} | {per_seed} | "
-            f"{s['return_mean']:.2f} ± {s['return_std']:.2f} | {common} | {s['wall_s_mean']:.0f} s |"
-        )
-    lines += [
-        "",
+        *peers.learner_table("Independent learners (free_kick_v0), BenchMARL / TorchRL", results["learners"]),
         "Episodes actually trained per run (the budget plus the rest of the last 200-frame batch): "
         + ", ".join(
             f"{label.split(' (')[0]} {data['summary']['train_episodes_mean']:.0f}"

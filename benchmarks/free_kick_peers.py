@@ -357,6 +357,33 @@ def summarise(per_seed: list[dict]) -> dict:
     }
 
 
+def learner_table(title: str, learners: dict[str, dict]) -> list[str]:
+    """Markdown lines: a bold title, then one row per learner (also used by benchmarl_free_kick.py)."""
+    lines = [
+        f"**{title}**",
+        "",
+        "| learner | final goal rate | per seed | validation return | most common outcome | train wall / run |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, data in learners.items():
+        if "summary" not in data:  # skipped (not installed) or failed, with the reason
+            reason = next((f"{k}: {v}" for k, v in data.items() if k in ("skipped", "failed")), "no result")
+            lines.append(f"| {label} | {reason} | | | | |")
+            continue
+        s = data["summary"]
+        per_seed = ", ".join(f"{r['goal_rate']:.2f}" for r in data["per_seed"])
+        outcomes: dict[str, int] = {}
+        for r in data["per_seed"]:
+            for name, count in r["outcomes"].items():
+                outcomes[name] = outcomes.get(name, 0) + count
+        common = max(outcomes, key=outcomes.get) if outcomes else "-"
+        lines.append(
+            f"| {label} | {s['goal_rate_mean']:.2f} ± {s['goal_rate_std']:.2f} | {per_seed} | "
+            f"{s['return_mean']:.2f} ± {s['return_std']:.2f} | {common} | {s['wall_s_mean']:.0f} s |"
+        )
+    return [*lines, ""]
+
+
 def markdown(results: dict) -> str:
     lines = [
         f"Free-kick, {results['episodes']} training episodes per run, seeds {results['seeds']}; validation goal rate "
@@ -367,30 +394,8 @@ def markdown(results: dict) -> str:
         ("jal", "Joint-action view (FreeKickJAL-v0, team reward)"),
         ("il", "Independent learners (free_kick_v0)"),
     ):
-        if view not in results["views"]:
-            continue
-        lines += [
-            f"**{title}**",
-            "",
-            "| learner | final goal rate | per seed | validation return | most common outcome | train wall / run |",
-            "|---|---|---|---|---|---|",
-        ]
-        for label, data in results["views"][view].items():
-            if "skipped" in data:
-                lines.append(f"| {label} | skipped: {data['skipped']} | | | | |")
-                continue
-            s = data["summary"]
-            per_seed = ", ".join(f"{r['goal_rate']:.2f}" for r in data["per_seed"])
-            outcomes: dict[str, int] = {}
-            for r in data["per_seed"]:
-                for name, count in r["outcomes"].items():
-                    outcomes[name] = outcomes.get(name, 0) + count
-            common = max(outcomes, key=outcomes.get) if outcomes else "-"
-            lines.append(
-                f"| {label} | {s['goal_rate_mean']:.2f} ± {s['goal_rate_std']:.2f} | {per_seed} | "
-                f"{s['return_mean']:.2f} ± {s['return_std']:.2f} | {common} | {s['wall_s_mean']:.0f} s |"
-            )
-        lines.append("")
+        if view in results["views"]:
+            lines += learner_table(title, results["views"][view])
     return "\n".join(lines)
 
 
