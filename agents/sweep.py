@@ -213,7 +213,9 @@ def train_run(job: dict[str, Any]) -> dict[str, Any]:
 def final_metrics(run_dir: str | Path, window: int = 100) -> dict[str, float]:
     """A run's headline numbers: its last evaluation (``eval/...``) and the mean of its last ``window``
     training episodes (``train/...``), numeric metrics only."""
-    rows = [json.loads(line) for line in (Path(run_dir) / "metrics.jsonl").read_text().splitlines() if line]
+    from agents.plots import read_metrics
+
+    rows = read_metrics(run_dir)
     episodes = [r for r in rows if r["kind"] == "episode"][-window:]
     evals = [r for r in rows if r["kind"] == "eval"]
     final: dict[str, float] = {}
@@ -283,32 +285,28 @@ def _summary_markdown(summary: dict[str, Any]) -> str:
 
 def _plot_sweep(summary: dict[str, Any], path: Path, window: int = 100) -> None:
     """Training curves (moving mean of each run's first agent's discounted return), mean ± std per point."""
-    try:
-        import matplotlib
+    from agents.plots import _pyplot, moving_average, read_metrics
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        import numpy as np
-    except ImportError:  # plots are optional ([plot] extra); the tables are written regardless
+    try:
+        plt = _pyplot()
+    except ValueError:  # no matplotlib ([plot] extra): the tables are written regardless
         return
+    import numpy as np
+
     fig, ax = plt.subplots(figsize=(7, 4))
     for point, data in summary["points"].items():
-        curves = []
+        curves, key = [], None
         for run_dir in data["run_dirs"].values():
-            rows = [json.loads(x) for x in (Path(run_dir) / "metrics.jsonl").read_text().splitlines() if x]
-            rows = [r for r in rows if r["kind"] == "episode"]
+            rows = [r for r in read_metrics(run_dir) if r["kind"] == "episode"]
             key = next((k for k in rows[0] if k.startswith("discounted/")), None) if rows else None
-            if key is None:
-                continue
-            values = np.array([r[key] for r in rows], dtype=float)
-            width = min(window, len(values))
-            curves.append(np.convolve(values, np.ones(width) / width, mode="valid"))
+            if key is not None:
+                curves.append(moving_average([r[key] for r in rows], window))
         if not curves:
             continue
         length = min(len(c) for c in curves)
         stack = np.stack([c[:length] for c in curves])
-        x = np.arange(length) + min(window, length)
         mean, std = stack.mean(axis=0), stack.std(axis=0)
+        x = np.arange(1, length + 1)
         ax.plot(x, mean, label=f"{point} ({key})")
         ax.fill_between(x, mean - std, mean + std, alpha=0.2)
     ax.set_xlabel("training episode")

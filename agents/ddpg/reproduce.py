@@ -301,12 +301,9 @@ def format_table(results: dict[str, Any]) -> str:
 
 
 def _plt():
-    import matplotlib
+    from agents.plots import _pyplot  # matplotlib headless, with the install hint when it is missing
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    return _pyplot()
 
 
 COLOURS = {"il": "tab:blue", "jal": "tab:red"}

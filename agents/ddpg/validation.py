@@ -13,7 +13,6 @@ and :func:`validations_from_history` reads them back as :class:`Validation` reco
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -65,11 +64,10 @@ def validations_from_history(rows: Iterable[Mapping[str, Any]], return_kind: str
 
 
 def read_history(run_dir: str | Path) -> list[dict[str, Any]]:
-    """The metrics rows of a run directory (``metrics.jsonl``)."""
-    path = Path(run_dir) / "metrics.jsonl"
-    if not path.exists():
-        raise FileNotFoundError(f"{run_dir} is not a run directory: it has no metrics.jsonl")
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    """The metrics rows of a run directory (``metrics.jsonl``): :func:`agents.plots.read_metrics`."""
+    from agents.plots import read_metrics
+
+    return read_metrics(run_dir)
 
 
 def convergence_episode(validations: Sequence[Validation]) -> int | None:
