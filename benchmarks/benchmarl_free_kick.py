@@ -38,7 +38,6 @@ checkpoints are off; its output folder is a temporary directory.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import tempfile
@@ -64,8 +63,10 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from marl_envs import free_kick_v0
 
+# The free-kick peers' shared validation seed, summary and table, and the results writer.
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import free_kick_peers as peers
+from _results import write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -346,11 +347,7 @@ def main(argv: list[str] | None = None) -> int:
             per_seed = [train(algo, seed, args, Path(tmp)) for seed in args.seeds]
             results["learners"][label] = {"per_seed": per_seed, "summary": summarise(per_seed)}
             print(f"{label}: {results['learners'][label]['summary']}", flush=True)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(results, indent=2))
-    table = markdown(results)
-    out.with_suffix(".md").write_text(table)
-    print(table)
+    write_results(out, results, markdown(results))
     return 0
 
 

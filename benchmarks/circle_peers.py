@@ -23,7 +23,6 @@ as skipped. Results go to ``benchmarks/results/circle_peers.{json,md}``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import tempfile
@@ -32,9 +31,10 @@ from pathlib import Path
 from typing import Any
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
-sys.path.insert(0, str(Path(__file__).resolve().parent))  # for _rllib_policy
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # for _rllib_policy and _results
 
 import numpy as np
+from _results import write_results
 
 from agents import registry
 from agents.config import load_run_config, run_config_from_dict, to_dict
@@ -230,11 +230,7 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             results["sides"][label] = {"per_seed": per_seed, "summary": summarise(per_seed)}
             print(f"{label}: {results['sides'][label]['summary']}")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.with_suffix(".json").write_text(json.dumps(results, indent=2))
-    table = markdown(results)
-    args.out.with_suffix(".md").write_text(table)
-    print(table)
+    write_results(args.out, results, markdown(results))
     return 0
 
 

@@ -28,7 +28,6 @@ A peer whose package is missing is reported as skipped. Results go to
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import tempfile
@@ -39,6 +38,10 @@ from typing import Any
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # for _results
+
+from _results import write_results
 
 import marl_envs  # noqa: F401  (registers FreeKickJAL-v0)
 from agents.config import load_run_config
@@ -436,11 +439,7 @@ def main(argv: list[str] | None = None) -> int:
                     continue
                 results["views"][view][label] = {"per_seed": per_seed, "summary": summarise(per_seed)}
                 print(f"{label}: {results['views'][view][label]['summary']}", flush=True)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(results, indent=2))
-    table = markdown(results)
-    out.with_suffix(".md").write_text(table)
-    print(table)
+    write_results(out, results, markdown(results))
     return 0
 
 
