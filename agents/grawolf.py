@@ -16,22 +16,28 @@ Numpy only. For one learner (which may act for several agents, sharing its weigh
 - decision rule: a new decision only when the observation's tiles changed since the last decision;
   otherwise the action is kept, no update happens, and the steps are merged into one transition.
 
-Step sizes are totals, divided by the number of active weights per feature vector (the tilings). The
-actor update at a decision state uses the ``Q`` values computed when the decision was taken; the critic
-update of the transition that reaches ``s'`` is made together with the actor update at the transition's
-start state, both at the moment the transition closes. See ``docs/agents/grawolf.md``.
+Step sizes are totals, divided by the number of active weights per feature vector (the tilings). When a
+transition ``(s, a, R, s')`` closes, in this order: the actor step at ``s`` (with the ``Q`` values and
+policies computed when ``s`` was decided) and ``phi(s, a)`` into the trace, which change no ``Q``; the
+decision at ``s'`` (so ``a'`` is drawn from the policy just updated) and ``Q(s', a')``; then the critic
+step with ``delta = R + gamma^dt Q(s', a') - Q(s, a)``, both ``Q`` from the weights before it.
+See ``docs/agents/grawolf.md``.
 
-**Implementation.** The weights live in one table of rows ``(theta, theta_avg, count, w, E_j, F_j ...)``:
-one gather per decision fetches everything for all actions. The eligibility trace is kept in a lazy,
-exact form: with ``C_t`` the product of the trace decays so far, ``e_t = C_t E_t`` and
-``w_t = W + D_t E_t - F_t``, where ``E += phi / C``, ``F += D phi / C`` and ``D += beta delta C`` each touch
-only the 16 active rows, so a step costs the same however long the trace is; it is folded into ``W`` at
-the end of the episode (and renormalised if ``C`` gets tiny).
+**Implementation.** The weights live in one table of rows ``(theta, theta_avg, count, w, E_j, F_j ...)``.
+A decision gathers its state's rows once; one matrix-vector product turns them into every action's
+``theta . phi``, ``theta_avg . phi`` and ``Q``; the block is kept with the decision and, if nothing else
+wrote to the table since (a version counter says), updated in place and scattered back when the decision
+closes: one gather and one scatter per decision. The eligibility trace is kept in a lazy, exact form: with
+``C_t`` the product of the trace decays so far, ``e_t = C_t E_t`` and ``w_t = W + D_t E_t - F_t``, where
+``E += phi / C``, ``F += D phi / C`` and ``D += beta delta C`` each touch only the 16 active rows, so a step
+costs the same however long the trace is; it is folded into ``W`` at the end of the episode (and
+renormalised if ``C`` gets small).
 """
 
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -44,7 +50,9 @@ from agents.config import param
 from agents.tile_coding import OneHot, TileCoder
 
 THETA, AVG, COUNT, W = 0, 1, 2, 3  # table columns; then E_j, F_j for each agent j
-_RENORMALISE_BELOW = 1e-30  # fold the lazy trace into W when the decay product gets this small
+# Fold the lazy trace into W when the decay product C gets this small: D E and F grow like 1 / C and
+# cancel in w = W + D E - F, so C must not get so small that their rounding errors show.
+_RENORMALISE_BELOW = 1e-8
 
 
 @dataclass
@@ -78,14 +86,20 @@ class Config:
 class _Decision:
     """What was computed at one decision: reused for acting, for the actor step and for merging."""
 
-    key: np.ndarray  # the observation's hashed cell per tiling (decision rule: same key, same features)
-    rows: np.ndarray  # its distinct table rows, slot-major
+    rows: np.ndarray  # the observation's distinct table rows, slot-major: its features, and its key
+    key: bytes  # rows.tobytes(), compared at every step (decision rule: same rows, same features)
     action: int
-    per_action: np.ndarray  # (actions, columns): every column summed over each action's active rows
     weights: list[float]  # exp(theta . phi(s, a) - max): the Gibbs policy, unnormalised
+    avg_prefs: list[float]  # theta_avg . phi(s, a): the average policy's preferences
+    q: list[float]  # Q of every action, from the weights when the decision was taken
     time: float  # since the trial began, learner time unit
     obs: Any = None  # the observation object it was made for (not saved)
-    q: np.ndarray | None = None  # Q of every action, from the weights when the decision was taken
+    # Not saved either: the gathered rows, valid while the table's version is unchanged, and what turns
+    # q into Q with the deciding agent's newer D (Q = q + (D - delta_sum) * trace, see _update).
+    block: np.ndarray | None = None
+    version: int = -1
+    trace: list[float] | None = None  # the deciding agent's E summed per action
+    delta_sum: float = 0.0  # its D when the decision was taken
 
     def policy(self) -> np.ndarray:
         weights = np.array(self.weights)
@@ -102,7 +116,7 @@ class _Memory:
     decay_product: float = 1.0  # C
     delta_sum: float = 0.0  # D
     last_elapsed: float | None = None  # duration of the previous transition (trace decay)
-    touched: list[np.ndarray] | None = None
+    touched: list[np.ndarray] | None = None  # row blocks whose E, F columns the episode wrote
 
 
 class GraWoLF(Learner):
@@ -131,20 +145,43 @@ class GraWoLF(Learner):
         self._memory: dict[str, _Memory] = {agent: _Memory() for agent in self.agents}
         features = self.features
         tilings, n = features.num_tilings, self.num_actions
+        columns = self.table.shape[1]
         # An observation's rows are slot-major: position slot * tilings + t. Action a's active rows are
         # positions slot[t, a] * tilings + t; `incidence` (positions, actions) marks them, so one matmul
-        # turns a gathered block of rows into per-action sums.
-        self._action_rows = (features.slot * tilings + np.arange(tilings)[:, None]).T.copy()  # (actions, tilings)
+        # turns a gathered block of rows into per-action sums, and its transpose spreads per-action
+        # steps back onto the rows.
+        action_rows = (features.slot * tilings + np.arange(tilings)[:, None]).T  # (actions, tilings)
         self._incidence = np.zeros((tilings * features.slots, n))
         for action in range(n):
-            self._incidence[self._action_rows[action], action] = 1.0
+            self._incidence[action_rows[action], action] = 1.0
         self._incidence_t = np.ascontiguousarray(self._incidence.T)
         self._inv_tilings = 1.0 / tilings
         self._rate_values = self._rates()  # (beta, delta_win, delta_lose) per tiling, refreshed every episode
-        self._value_coef = np.zeros(self.table.shape[1])  # Q = row . coef, with the lazy trace parts
+        # One matrix-vector product turns a gathered block into per-action sums of theta, theta_avg,
+        # W - sum_j F_j and each E_j: the kernel is the incidence (rows -> actions) times a column selection.
+        select = np.zeros((columns, 3 + len(self.agents)))
+        select[THETA, 0] = select[AVG, 1] = select[W, 2] = 1.0
+        for j, column in enumerate(self._agent_column.values()):
+            select[column + 1, 2] = -1.0
+            select[column, 3 + j] = 1.0
+        self._kernel = np.einsum("ar,cm->rcma", self._incidence_t, select).reshape(len(self._incidence) * columns, -1)
+        # Q = row . coef with coef = W + sum_j (D_j E_j - F_j): D_j, each agent's lazy trace scale, kept here.
+        self._value_coef = np.zeros(columns)
         self._value_coef[W] = 1.0
-        for column in self._agent_column.values():
-            self._value_coef[column + 1] = -1.0
+        self._value_coef[[c + 1 for c in self._agent_column.values()]] = -1.0
+        self._delta_sums = [0.0] * len(self.agents)
+        self._agent_index = {agent: j for j, agent in enumerate(self.agents)}
+        # The update of a decision state's block is `incidence @ M` with M (actions, columns): the actor's
+        # per-action step in THETA, phi(s, a)'s trace additions in E_j and F_j, and in COUNT a vector whose
+        # spread is 1 on every row (with two slots per tiling, the two extreme actions cover every row).
+        self._update_template = np.zeros((n, columns))
+        for candidate in (np.eye(n)[0] + np.eye(n)[-1], np.ones(n)):
+            if np.array_equal(self._incidence @ candidate, np.ones(len(self._incidence))):
+                self._update_template[:, COUNT] = candidate
+                break
+        else:  # pragma: no cover - every feature map here has one of the two
+            raise ValueError(f"learner {self.name!r}: no action vector covers every feature row once")
+        self._version = 0  # bumped at every write to the table: a decision's gathered block is then stale
 
     # -- acting -------------------------------------------------------------------------------------
     def act(self, agent: str, obs: Any, explore: bool = True) -> int:
@@ -152,43 +189,63 @@ class GraWoLF(Learner):
         decision = memory.decision
         if decision is not None and decision.obs is obs:
             return decision.action + self.action_start
-        key = self.features.state_key(obs)
-        if decision is not None and self.config.decision_rule and key.tobytes() == decision.key.tobytes():
+        rows = self.features.rows(obs)
+        key = rows.tobytes()
+        if decision is not None and self.config.decision_rule and key == decision.key:
             decision.obs = obs
             return decision.action + self.action_start
         time = 0.0 if decision is None else decision.time
-        memory.decision = self._decide(obs, key, time, sample=True)
+        memory.decision = self._decide(agent, memory, obs, rows, key, time, sample=True)
         return memory.decision.action + self.action_start
+
+    def _look(self, obs: Any) -> _Decision:
+        rows = self.features.rows(obs)
+        return self._decide(None, None, obs, rows, b"", 0.0, sample=False)
 
     def policy(self, obs: Any) -> np.ndarray:
         """The Gibbs policy's probabilities at ``obs`` (no side effects)."""
-        return self._decide(obs, self.features.state_key(obs), 0.0, sample=False).policy()
+        return self._look(obs).policy()
 
     def average_policy(self, obs: Any) -> np.ndarray:
         """The policy of the average weights at ``obs``."""
-        return _softmax(self._decide(obs, self.features.state_key(obs), 0.0, sample=False).per_action[:, AVG])
+        return _softmax(np.array(self._look(obs).avg_prefs))
 
     def q_values(self, obs: Any) -> np.ndarray:
         """The critic's ``Q(obs, a)`` for every action, with the current weights."""
-        decision = self._decide(obs, self.features.state_key(obs), 0.0, sample=False)
-        return decision.per_action @ self._value_coef_now()
+        return np.array(self._look(obs).q)
 
-    def _decide(self, obs: Any, key: np.ndarray, time: float, sample: bool) -> _Decision:
-        rows = self.features.rows(key)  # all distinct, by the feature map's construction
-        per_action = self._incidence_t @ self.table[rows]  # one gather for every action and column
-        prefs = per_action[:, THETA].tolist()
+    def _decide(
+        self,
+        agent: str | None,
+        memory: _Memory | None,
+        obs: Any,
+        rows: np.ndarray,
+        key: bytes,
+        time: float,
+        sample: bool,
+    ) -> _Decision:
+        block = self.table[rows]  # one gather for every action and column
+        sums = (block.ravel() @ self._kernel).tolist()
+        n = self.num_actions
+        prefs, avg_prefs, q = sums[:n], sums[n : 2 * n], sums[2 * n : 3 * n]
+        for j, delta_sum in enumerate(self._delta_sums):
+            if delta_sum:
+                q = [v + delta_sum * e for v, e in zip(q, sums[(3 + j) * n : (4 + j) * n], strict=True)]
         top = max(prefs)
         weights = [math.exp(p - top) for p in prefs]
-        action = _sample(weights, self.rng.random() * sum(weights)) if sample else -1
-        return _Decision(key, rows, action, per_action, weights, time, obs)
-
-    def _value_coef_now(self) -> np.ndarray:
-        """Q = row . coef: W plus each agent's lazy trace part D_j E_j - F_j (kept in step with D_j)."""
-        return self._value_coef
+        if not sample:
+            return _Decision(rows, key, -1, weights, avg_prefs, q, time, obs)
+        action = _sample(weights, self.rng.random() * sum(weights))
+        j = 3 + self._agent_index[agent]
+        trace = sums[j * n : (j + 1) * n]
+        return _Decision(
+            rows, key, action, weights, avg_prefs, q, time, obs, block, self._version, trace, memory.delta_sum
+        )
 
     def _set_delta_sum(self, agent: str, memory: _Memory, value: float) -> None:
         memory.delta_sum = value
         self._value_coef[self._agent_column[agent]] = value
+        self._delta_sums[self._agent_index[agent]] = value
 
     # -- learning -----------------------------------------------------------------------------------
     def start_episode(self, agents: Sequence[str]) -> None:
@@ -209,24 +266,33 @@ class GraWoLF(Learner):
             elapsed = memory.pending_elapsed + transition.elapsed
         else:
             reward, elapsed = transition.reward, transition.elapsed
-        next_decision = None
+        next_obs = transition.next_obs
         done = transition.terminated or transition.truncated
         if not done:
-            key = self.features.state_key(transition.next_obs)
-            if self.config.decision_rule and key.tobytes() == decision.key.tobytes():
+            rows = self.features.rows(next_obs)
+            key = rows.tobytes()
+            if self.config.decision_rule and key == decision.key:
                 # The paper's rule: the tiles did not change, so no new decision and no update.
                 memory.pending_reward, memory.pending_elapsed = reward, elapsed
-                decision.obs = transition.next_obs
+                decision.obs = next_obs
                 return {}
-            next_decision = self._decide(transition.next_obs, key, transition.time + transition.elapsed, sample=True)
-            next_decision.q = next_decision.per_action @ self._value_coef_now()
-            bootstrap = float(next_decision.q[next_decision.action])
+        # The actor step and the trace's phi(s, a) leave every Q unchanged (w = W + D E - F): so Q(s, a)
+        # here, and Q(s', a') of the next decision below, are the values before the critic step.
+        q_sa = self._update(agent, memory, decision)
+        next_decision = None
+        if not done:
+            time = transition.time + transition.elapsed
+            next_decision = self._decide(agent, memory, next_obs, rows, key, time, sample=True)
+            bootstrap = next_decision.q[next_decision.action]
         elif transition.truncated:
-            final = self._decide(transition.next_obs, self.features.state_key(transition.next_obs), 0.0, sample=False)
-            bootstrap = float(final.policy() @ (final.per_action @ self._value_coef_now()))
+            final = self._look(next_obs)
+            bootstrap = float(final.policy() @ np.array(final.q))
         else:
             bootstrap = 0.0
-        self._learn(agent, memory, decision, reward + self.gamma**elapsed * bootstrap, elapsed)
+        # Critic: D steps by the TD error, which moves every weight in the trace at once.
+        td_error = reward + self.gamma**elapsed * bootstrap - q_sa
+        self._set_delta_sum(agent, memory, memory.delta_sum + self._rate_values[0] * td_error * memory.decay_product)
+        memory.last_elapsed = elapsed
         memory.decision = next_decision
         memory.pending_reward = memory.pending_elapsed = 0.0
         if done:
@@ -241,24 +307,22 @@ class GraWoLF(Learner):
         c = self.config
         return c.beta * scale, c.delta_win * scale, c.delta_lose * scale
 
-    def _learn(self, agent: str, memory: _Memory, decision: _Decision, target: float, elapsed: float) -> None:
-        """The actor step at the decision's state and the critic step of its transition, on one block of rows.
+    def _update(self, agent: str, memory: _Memory, decision: _Decision) -> float:
+        """The actor step at the decision's state and ``phi(s, a)`` into the trace; returns ``Q(s, a)``.
 
-        The 7-action vectors are handled as Python floats: for vectors this short, numpy's per-call cost
-        is most of the time (see benchmarks/learner_speed.py).
+        The block of rows gathered when the decision was made is updated in place and written back
+        (gathered again if the table changed since: another agent of a shared learner wrote, or a fold).
+        The 7-action vectors are Python floats: for vectors this short, numpy's per-call cost is most of
+        the time (see benchmarks/learner_speed.py).
         """
-        beta, delta_win, delta_lose = self._rate_values
-        per_action = decision.per_action
-        if decision.q is None:  # the episode's first decision (made in act()): nothing has changed since
-            decision.q = per_action @ self._value_coef_now()
-        q = decision.q.tolist()
+        _, delta_win, delta_lose = self._rate_values
+        q = decision.q
         weights = decision.weights
         total = sum(weights)
-        value = sum(w * v for w, v in zip(weights, q, strict=True)) / total
-        avg_prefs = per_action[:, AVG].tolist()
-        top = max(avg_prefs)
-        avg_weights = [math.exp(p - top) for p in avg_prefs]
-        avg_value = sum(w * v for w, v in zip(avg_weights, q, strict=True)) / sum(avg_weights)
+        value = sum(map(operator.mul, weights, q)) / total
+        top = max(decision.avg_prefs)
+        avg_weights = [math.exp(p - top) for p in decision.avg_prefs]
+        avg_value = sum(map(operator.mul, avg_weights, q)) / sum(avg_weights)
         # Actor: WoLF picks the rate from the values of the current and the average policy under Q.
         winning = value > avg_value  # is_winning(), on floats
         variant = self.config.variant
@@ -268,45 +332,48 @@ class GraWoLF(Learner):
         self.win_rate_updates += use_win
         self.winning_updates += winning
         scale = (delta_win if use_win else delta_lose) * self.gamma**decision.time / total
-        step = [scale * w * (v - value) for w, v in zip(weights, q, strict=True)]  # delta gamma^t pi f_w
-        rows = decision.rows
-        block = self.table[rows]  # the decision state's rows, every column
-        theta, average, counts = block[:, THETA], block[:, AVG], block[:, COUNT]  # views into the block
-        theta += self._incidence @ step
-        counts += 1.0
-        average += (theta - average) / counts
-        # Critic: decay the trace, add phi(s, a) to the lazy E and F, step D by the TD error.
-        column = self._agent_column[agent]
+        # Critic's trace: decay it (the product C) before phi(s, a) goes into the lazy E and F.
         if memory.last_elapsed is not None:
             memory.decay_product *= self.gamma**memory.last_elapsed * self.config.lam
-        if memory.decay_product < _RENORMALISE_BELOW:
-            self.table[rows] = block
-            self._fold_trace(agent, memory, keep_trace=True)
+            if memory.decay_product < _RENORMALISE_BELOW:
+                self._fold_trace(agent, memory, keep_trace=True)
+        action, rows, block = decision.action, decision.rows, decision.block
+        if decision.version == self._version:
+            # Only this agent's D moved since the decision: Q(s, a) = W + D E - F, with the newer D.
+            q_sa = q[action] + (memory.delta_sum - decision.delta_sum) * decision.trace[action]
+        else:
             block = self.table[rows]
-        phi = self._incidence_t[decision.action]  # phi(s, a) over the block's rows (0/1)
+            q_sa = float(self._incidence_t[action] @ block @ self._value_coef)
+        column = self._agent_column[agent]
         inverse = 1.0 / memory.decay_product
-        block[:, column] += inverse * phi
-        block[:, column + 1] += (memory.delta_sum * inverse) * phi
+        change = self._update_template.copy()
+        change[:, THETA] = [scale * w * (v - value) for w, v in zip(weights, q, strict=True)]  # delta gamma^t pi f_w
+        change[action, column] = inverse
+        change[action, column + 1] = memory.delta_sum * inverse
+        block += self._incidence @ change  # theta, the update counts, E and F
+        average = block[:, AVG]
+        average += (block[:, THETA] - average) / block[:, COUNT]  # the per-weight running mean of theta
         self.table[rows] = block
+        self._version += 1
         if memory.touched is None:
             memory.touched = []
-        memory.touched.append(rows[self._action_rows[decision.action]])
-        # Adding phi to E and F leaves w = W + D E - F unchanged, so this is Q(s, a) before the update.
-        q_sa = float(phi @ (block @ self._value_coef_now()))
-        self._set_delta_sum(agent, memory, memory.delta_sum + beta * (target - q_sa) * memory.decay_product)
-        memory.last_elapsed = elapsed
+        memory.touched.append(rows)  # a superset of phi's rows: folding the others adds zero
+        return q_sa
 
     def _fold_trace(self, agent: str, memory: _Memory, keep_trace: bool) -> None:
         """W += D E - F on the touched rows; keep e = C E as the new E (C = 1) or clear the trace."""
         if not memory.touched:
             return
         column = self._agent_column[agent]
+        # Whole rows, gathered and written back at once: a row listed twice gets the same values twice.
         rows = np.concatenate(memory.touched)
-        table = self.table
-        trace = table[rows, column]
-        table[rows, W] += memory.delta_sum * trace - table[rows, column + 1]
-        table[rows, column + 1] = 0.0
-        table[rows, column] = trace * memory.decay_product if keep_trace else 0.0
+        block = self.table[rows]
+        trace = block[:, column]
+        block[:, W] += memory.delta_sum * trace - block[:, column + 1]
+        block[:, column + 1] = 0.0
+        trace *= memory.decay_product if keep_trace else 0.0
+        self.table[rows] = block
+        self._version += 1
         memory.touched = [np.unique(rows)] if keep_trace else None
         self._set_delta_sum(agent, memory, 0.0)
         memory.decay_product = 1.0
@@ -336,13 +403,12 @@ class GraWoLF(Learner):
             saved = None
             if d is not None:
                 saved = {
-                    "key": d.key,
                     "rows": d.rows,
                     "action": d.action,
-                    "per_action": d.per_action,
                     "weights": list(d.weights),
+                    "avg_prefs": list(d.avg_prefs),
+                    "q": list(d.q),
                     "time": d.time,
-                    "q": d.q,
                 }
             memory[agent] = {
                 "decision": saved,
@@ -389,16 +455,21 @@ class GraWoLF(Learner):
             memory = _Memory()
             d = m["decision"]
             if d is not None:
+                if "avg_prefs" not in d:
+                    raise ValueError(
+                        f"learner {self.name!r}: the saved decision of {agent!r} is from an older GraWoLF "
+                        f"(fields {sorted(d)}); retrain, or resume with the version that wrote it"
+                    )
+                rows = np.asarray(d["rows"])
                 memory.decision = _Decision(
-                    np.asarray(d["key"]),
-                    np.asarray(d["rows"]),
+                    rows,
+                    rows.tobytes(),
                     int(d["action"]),
-                    np.asarray(d["per_action"]),
                     [float(x) for x in d["weights"]],
+                    [float(x) for x in d["avg_prefs"]],
+                    [float(x) for x in d["q"]],
                     float(d["time"]),
-                    None,
-                    None if d["q"] is None else np.asarray(d["q"]),
-                )
+                )  # no block: gathered again from the restored table
             memory.pending_reward = float(m["pending_reward"])
             memory.pending_elapsed = float(m["pending_elapsed"])
             memory.decay_product = float(m["decay_product"])
@@ -409,6 +480,7 @@ class GraWoLF(Learner):
             self._memory[target] = memory
             self._set_delta_sum(target, memory, memory.delta_sum)
         self._rate_values = self._rates()
+        self._version += 1
 
 
 def is_winning(pi: np.ndarray, avg_pi: np.ndarray, q: np.ndarray) -> bool:

@@ -3,8 +3,11 @@
 Both give, for one observation, the indices of the active features of *every* action in one vectorised
 call, in a factored form the learner exploits::
 
-    rows, state_key = features.encode(obs)   # rows: (slots * num_tilings,) distinct table rows
+    rows = features.rows(obs)   # (slots * num_tilings,) distinct table rows, slot-major
     phi(obs, a) = the rows rows[features.slot[t, a] * num_tilings + t] for t in range(num_tilings)
+
+Two observations have the same features exactly when their ``rows`` are equal, so the rows also serve
+as the state's key (GraWoLF's decision rule compares them).
 
 **Tile coding.** ``num_tilings`` grids over the observation, each cell ``widths[d]`` wide in dimension
 ``d`` (metres or metres per second: scaling is the caller's job, like Sutton's ``tiles3``), plus one more
@@ -91,26 +94,19 @@ class TileCoder:
         # Row of (slot, tiling, cell h): (slot * num_tilings + t) * cells + h.
         self._row_base = (np.arange(2 * num_tilings, dtype=np.uint64) * np.uint64(cells)).reshape(2, num_tilings)
 
-    def state_key(self, obs: Any) -> np.ndarray:
-        """Each tiling's hashed cell of the observation, (num_tilings,) uint64: equal iff the features are."""
+    def rows(self, obs: Any) -> np.ndarray:
+        """The observation's ``2 * num_tilings`` distinct rows, slot-major: position ``slot * num_tilings + t``.
+
+        Both slots of a tiling hash the same cell. Six numpy calls: this runs at every step of every agent.
+        """
         coordinates = (obs * self._inverse_widths + self._offsets).astype(np.uint64)
         if self._shift == 64:  # one cell per tiling: every observation shares it
-            return np.zeros(self.num_tilings, dtype=np.uint64)
-        return (coordinates * self._multipliers).sum(axis=1) >> self._shift
-
-    def encode(self, obs: Any) -> tuple[np.ndarray, np.ndarray]:
-        """``(rows, state_key)``: the observation's ``2 * num_tilings`` distinct rows, slot-major."""
-        key = self.state_key(obs)
-        return self.rows(key), key
-
-    def rows(self, key: np.ndarray) -> np.ndarray:
-        """The rows of a state key, slot-major: position ``slot * num_tilings + t``."""
-        return (key + self._row_base).ravel()
+            return self._row_base.ravel()
+        return ((np.vecdot(coordinates, self._multipliers) >> self._shift) + self._row_base).ravel()
 
     def action_indices(self, obs: Any, action: int) -> np.ndarray:
         """The active rows of ``phi(obs, action)``, one per tiling (for tests and inspection)."""
-        rows, _ = self.encode(obs)
-        return rows[self.slot[:, action] * self.num_tilings + np.arange(self.num_tilings)]
+        return self.rows(obs)[self.slot[:, action] * self.num_tilings + np.arange(self.num_tilings)]
 
     def describe(self) -> dict[str, Any]:
         """Everything that determines the features (saved with a learner's weights)."""
@@ -139,23 +135,15 @@ class OneHot:
         self.table_size = num_observations * num_actions
         self.slot = np.arange(num_actions, dtype=np.intp)[None, :]
 
-    def state_key(self, obs: Any) -> np.ndarray:
+    def rows(self, obs: Any) -> np.ndarray:
+        """Rows ``obs * n + a``; position ``a`` (= slot * 1 + tiling 0)."""
         value = int(obs)
         if not 0 <= value < self.num_observations:
             raise ValueError(f"observation {obs!r} outside Discrete({self.num_observations})")
-        return np.array([value], dtype=np.int64)
-
-    def encode(self, obs: Any) -> tuple[np.ndarray, np.ndarray]:
-        key = self.state_key(obs)
-        return self.rows(key), key
-
-    def rows(self, key: np.ndarray) -> np.ndarray:
-        """Rows ``obs * n + a``; position ``a`` (= slot * 1 + tiling 0)."""
-        return key[0] * self.num_actions + np.arange(self.num_actions, dtype=np.int64)
+        return value * self.num_actions + np.arange(self.num_actions, dtype=np.int64)
 
     def action_indices(self, obs: Any, action: int) -> np.ndarray:
-        rows, _ = self.encode(obs)
-        return rows[[action]]
+        return self.rows(obs)[[action]]
 
     def describe(self) -> dict[str, Any]:
         return {"kind": "onehot", "num_observations": self.num_observations, "num_actions": self.num_actions}

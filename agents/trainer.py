@@ -144,10 +144,8 @@ class _Slot:
         self.obs, self.action = obs, action
         self.reward, self.elapsed, self.start = 0.0, 0.0, self.clock
         self.open = True
-        if self.joint:
+        if self.joint:  # a plain slot's env action is self.action itself
             self.env_actions = dict(zip(self.members, self._split(action), strict=True))
-        else:
-            self.env_actions = {self.id: action}
 
 
 def _joint_splitter(member_spaces: list[spaces.Space], team: str):

@@ -27,6 +27,8 @@ from typing import Any
 from agents.config import load_run_config
 from agents.trainer import Runner, Trainer, episode_seed
 
+TARGET_REALTIME = 1000  # GraWoLF self-play training, simulated seconds per wall-clock second
+
 
 def _pin_one_core() -> None:
     # One core, as the target says; numpy's BLAS threads would otherwise spread the small matmuls.
@@ -62,30 +64,43 @@ def _frozen(trainer_overrides: list[str], train_episodes: int, episodes: int) ->
 
 
 def bench_grawolf(args: argparse.Namespace) -> dict[str, Any]:
+    """The three measurements in turn, ``--rounds`` times; each row is its median round (noisy machines)."""
     episodes = args.episodes
-    rows = {}
     random_sides = ["learners.*.type=random", "learners.*.config={}"]
-    for label, measure in (
+    measurements = (
         ("random v random (peer: env + trainer)", lambda: _train(random_sides, episodes)),
         ("GraWoLF self-play training", lambda: _train([], episodes)),
         ("GraWoLF frozen policies (evaluation)", lambda: _frozen([], episodes, episodes)),
-    ):
-        wall, cpu, simulated, steps = measure()
-        rows[label] = {
-            "episodes": episodes,
-            "wall_s": wall,
-            "cpu_s": cpu,
-            "simulated_s": simulated,
-            "steps": steps,
-            "realtime_factor": simulated / wall,
-            "realtime_factor_cpu": simulated / cpu,
-            "us_per_step": 1e6 * wall / steps,
-        }
+    )
+    rounds: dict[str, list[dict[str, float]]] = {label: [] for label, _ in measurements}
+    for _ in range(args.rounds):
+        for label, measure in measurements:
+            wall, cpu, simulated, steps = measure()
+            rounds[label].append(
+                {
+                    "episodes": episodes,
+                    "wall_s": wall,
+                    "cpu_s": cpu,
+                    "simulated_s": simulated,
+                    "steps": steps,
+                    "realtime_factor": simulated / wall,
+                    "realtime_factor_cpu": simulated / cpu,
+                    "us_per_step": 1e6 * wall / steps,
+                }
+            )
+    rows = {}
+    for label, results in rounds.items():
+        ordered = sorted(results, key=lambda r: r["realtime_factor"])
+        rows[label] = {**ordered[len(ordered) // 2], "rounds": [r["realtime_factor"] for r in results]}
     train = rows["GraWoLF self-play training"]
     train["ratio_to_peer"] = train["realtime_factor"] / rows["random v random (peer: env + trainer)"]["realtime_factor"]
     # The paper's protocol: 4000 trials; at this run's mean trial length.
     mean_trial = train["simulated_s"] / episodes
     train["projected_4000_trials_s"] = 4000 * mean_trial / train["realtime_factor"]
+    train["note"] = (
+        f"target {TARGET_REALTIME}x real time: {'met' if train['realtime_factor'] >= TARGET_REALTIME else 'MISSED'}; "
+        f"rounds {', '.join(f'{x:.0f}' for x in train['rounds'])}"
+    )
     return {"learner": "grawolf", "env": "reach_circle_v0", "rows": rows}
 
 
@@ -135,6 +150,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--learner", nargs="+", choices=sorted(BENCHMARKS), default=sorted(BENCHMARKS))
     parser.add_argument("--episodes", type=int, default=1000, help="training episodes per measurement")
+    parser.add_argument("--rounds", type=int, default=3, help="GraWoLF: repeat the measurements, report the median")
     parser.add_argument("--json", help="also write the results to this JSON file")
     parser.add_argument("--all-cores", action="store_true", help="do not pin the process to one core")
     args = parser.parse_args(argv)

@@ -180,3 +180,33 @@ def test_wolf_needs_the_slower_rate_when_winning():
         GraWoLF(
             LearnerSpec("x", ("a",), spaces.Discrete(1), spaces.Box(-1, 1, (1,)), np.random.SeedSequence(0)), Config()
         )
+
+
+@pytest.mark.parametrize("shared", [False, True], ids=["one learner per side", "one learner for both"])
+def test_cached_blocks_give_the_same_learning_as_gathering_every_time(monkeypatch, shared):
+    """A decision keeps its gathered rows for its update; gathering them again must change nothing."""
+    if shared:
+        learners = {"both": {"type": "grawolf", "agents": ["attacker", "defender"]}}
+    else:
+        learners = {side: {"type": "grawolf", "agents": [side]} for side in ("attacker", "defender")}
+    data = {"learners": learners, "train": {"episodes": 40, "progress": "off"}}
+
+    def tables(force_gather: bool) -> list[np.ndarray]:
+        trainer = Trainer(load_run_config(data=data))
+        if force_gather:
+            update = GraWoLF._update
+
+            def stale_update(self, agent, memory, decision):
+                decision.block = self.table[decision.rows]  # the rows as they are now ...
+                decision.version = -1  # ... and every decision marked stale: Q(s, a) from them too
+                return update(self, agent, memory, decision)
+
+            monkeypatch.setattr(GraWoLF, "_update", stale_update)
+        trainer.run()
+        monkeypatch.undo()
+        return [c.learner.table.copy() for c in trainer.runner.controllers]
+
+    cached, gathered = tables(False), tables(True)
+    for a, b in zip(cached, gathered, strict=True):
+        assert np.abs(a).sum() > 0
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)

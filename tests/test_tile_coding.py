@@ -59,26 +59,36 @@ def test_every_gap_between_neighbouring_actions_holds_a_tile_boundary(coder):
 def test_rows_of_one_observation_are_distinct_and_in_the_table(coder):
     rng = np.random.default_rng(0)
     for obs in rng.uniform(-3, 3, (200, 7)):
-        rows, _ = coder.encode(obs)
+        rows = coder.rows(obs)
         assert len(set(rows.tolist())) == 32
         assert rows.min() >= 0 and rows.max() < coder.table_size
 
 
-def test_state_key_changes_exactly_when_the_features_do(coder):
+def test_rows_change_exactly_when_an_observation_crosses_a_tile_boundary(coder):
+    """The rows are the decision rule's key: equal exactly when every tiling's cell is the same."""
     obs = np.array([1.0, 0.0, 0.2, 0.4, 0.0, 0.0, 0.1])
-    key = coder.state_key(obs)
-    assert np.array_equal(coder.state_key(obs.copy()), key)
-    tiny = obs + np.array([1e-9, 0, 0, 0, 0, 0, 0])
-    assert np.array_equal(coder.state_key(tiny), key) == np.array_equal(coder.encode(tiny)[0], coder.encode(obs)[0])
+    assert np.array_equal(coder.rows(obs.copy()), coder.rows(obs))
+    width = WIDTHS[0]
+    offsets = np.arange(16) / 16  # dimension 0's displacement: t * 1 / 16 of a width
+    rng = np.random.default_rng(1)
+    changed = 0
+    for x in rng.uniform(0.5, 2.5, 300):
+        step = rng.uniform(0, width / 8)
+        here, there = obs.copy(), obs.copy()
+        here[0], there[0] = x, x + step
+        same_cells = np.array_equal(np.floor(x / width + offsets), np.floor((x + step) / width + offsets))
+        assert np.array_equal(coder.rows(here), coder.rows(there)) == same_cells
+        changed += not same_cells
+    assert 0 < changed < 300
 
 
 def test_indices_are_stable_across_processes(coder):
     points = [[1.2, 0.3, -0.4, 0.5, 0.1, 0.2, -0.3], [0.26, -2.0, 2.0, -2.9, 2.9, 0.0, 1.5]]
-    here = [coder.encode(np.asarray(p))[0].tolist() for p in points]
+    here = [coder.rows(np.asarray(p)).tolist() for p in points]
     script = (
         "import json, sys, numpy as np; from agents.tile_coding import TileCoder; "
         f"c = TileCoder({WIDTHS}, 7, 16, 2**16); "
-        f"print(json.dumps([c.encode(np.asarray(p))[0].tolist() for p in {points}]))"
+        f"print(json.dumps([c.rows(np.asarray(p)).tolist() for p in {points}]))"
     )
     for hash_seed in ("0", "12345"):
         out = subprocess.run(
@@ -102,8 +112,7 @@ def test_bad_arguments_are_refused():
 
 def test_one_hot_is_the_tabular_case():
     features = OneHot(3, 2)
-    rows, _ = features.encode(2)
-    assert rows.tolist() == [4, 5]
+    assert features.rows(2).tolist() == [4, 5]
     assert features.action_indices(1, 1).tolist() == [3]
     with pytest.raises(ValueError, match="outside Discrete"):
-        features.encode(3)
+        features.rows(3)

@@ -287,14 +287,15 @@ class ReachCircleEnv(ParallelEnv):
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
         validation.check_step_agents(self.metadata["name"], self.agents, actions)
-        position = {agent: self._line_position(agent, actions[agent]) for agent in self.agents}
+        attacker_position = self._line_position(ATTACKER, actions[ATTACKER])
+        defender_position = self._line_position(DEFENDER, actions[DEFENDER])
 
         now = self._history.latest
         seen_by_defender = self._history.delayed
         ax, ay = now[0], now[1]
-        att_target = self._arena.clamp(*action_point(ax, ay, position[ATTACKER]))
+        att_target = self._arena.clamp(*action_point(ax, ay, attacker_position))
         dax, day = seen_by_defender[0], seen_by_defender[1]
-        px, py = action_point(dax, day, position[DEFENDER])
+        px, py = action_point(dax, day, defender_position)
         def_target = self._arena.clamp((dax + px) / 2, (day + py) / 2)
         self._targets = {ATTACKER: att_target, DEFENDER: def_target}
 
