@@ -23,6 +23,7 @@ as skipped. Results go to ``benchmarks/results/circle_peers.{json,md}``.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import tempfile
@@ -187,6 +188,23 @@ def markdown(results: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+PROTOCOL_KEYS = ("task", "seeds", "episodes", "eval_episodes", "challenge_episodes")
+
+
+def earlier_sides(out: Path, results: dict[str, Any]) -> dict[str, Any]:
+    """The sides measured by an earlier run into ``out`` with the same protocol (else none)."""
+    path = out.with_suffix(".json")
+    if not path.exists():
+        return {}
+    earlier = json.loads(path.read_text())
+    if any(earlier.get(key) != results[key] for key in PROTOCOL_KEYS):
+        return {}
+    sides = earlier.get("sides", {})
+    for data in sides.values():
+        data.setdefault("command", earlier.get("command"))
+    return sides
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="small budget: 2 seeds, 300 trials, 200 eval episodes")
@@ -218,17 +236,23 @@ def main(argv: list[str] | None = None) -> int:
         "sides": {},
     }
     sides = {"grawolf": ("GraWoLF (ours, numpy)", ours), "rllib_ppo": ("RLlib PPO (new API stack)", rllib_ppo)}
+    earlier = earlier_sides(args.out, results)
     with tempfile.TemporaryDirectory(prefix="circle_peers_") as tmp:
         work = Path(tmp)
-        for key in args.only:
+        for key in sides:
             label, fn = sides[key]
+            if key not in args.only:
+                if label in earlier:  # `--only` reran the other side: keep this one's earlier measurement
+                    results["sides"][label] = earlier[label]
+                continue
             try:
                 per_seed = [fn(seed, args, work) for seed in args.seeds]
             except ImportError as err:
                 results["sides"][label] = {"skipped": f"not installed ({err.name})"}
                 print(f"{label}: skipped, {err}")
                 continue
-            results["sides"][label] = {"per_seed": per_seed, "summary": summarise(per_seed)}
+            summary = summarise(per_seed)
+            results["sides"][label] = {"per_seed": per_seed, "summary": summary, "command": results["command"]}
             print(f"{label}: {results['sides'][label]['summary']}")
     write_results(args.out, results, markdown(results))
     return 0

@@ -9,8 +9,10 @@ from agents.trainer import Trainer
 
 @pytest.mark.slow
 def test_a_few_hundred_self_play_trials_beat_random(tmp_path):
+    # 800 trials: the attacker beats random within 400, the defender needs a few hundred more to be
+    # clearly (0.05) better than random over the 400 evaluation episodes.
     run_dir = tmp_path / "run"
-    config = load_run_config(None, ["train.episodes=400", "eval.every=0", "checkpoint.every=0", "train.progress=off"])
+    config = load_run_config(None, ["train.episodes=800", "eval.every=0", "checkpoint.every=0", "train.progress=off"])
     Trainer(config, run_dir).run()
     learned_v_random, _ = policy_config(run_dir, random=["defender"])
     random_v_random, _ = policy_config(run_dir, random=["attacker", "defender"])
