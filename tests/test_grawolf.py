@@ -210,3 +210,29 @@ def test_cached_blocks_give_the_same_learning_as_gathering_every_time(monkeypatc
     for a, b in zip(cached, gathered, strict=True):
         assert np.abs(a).sum() > 0
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+
+
+def test_a_learner_saved_mid_episode_continues_exactly():
+    """The open decision is saved without its gathered rows; the restored learner gathers them again."""
+    box = spaces.Box(-1, 1, (2,))
+    rng = np.random.default_rng(4)
+    observations = rng.uniform(-1, 1, (40, 2)).astype(np.float32)
+    rewards = rng.normal(size=40)
+
+    def play(learner, steps):
+        for k in steps:
+            obs, next_obs = observations[k], observations[k + 1]
+            action = learner.act("a", obs)
+            learner.observe(Transition("a", obs, action, float(rewards[k]), next_obs, 0.1, False, False, 0.1 * k))
+
+    original = make(box, n_actions=3, seed=5, tile_widths=[0.5, 0.5])
+    original.start_episode(["a"])
+    play(original, range(15))
+    state = checkpoint.decode_state(checkpoint.encode_state({"s": original.state_dict()}), "memory")["s"]
+    restored = make(box, n_actions=3, seed=5, tile_widths=[0.5, 0.5])
+    restored.load_state_dict(state)
+    assert restored._memory["a"].decision is not None  # saved mid-episode: an open decision
+    play(original, range(15, 39))
+    play(restored, range(15, 39))
+    np.testing.assert_allclose(restored.table, original.table, rtol=1e-12, atol=1e-15)
+    assert restored.updates == original.updates > 30
