@@ -165,10 +165,8 @@ class GraWoLF(Learner):
             select[column + 1, 2] = -1.0
             select[column, 3 + j] = 1.0
         self._kernel = np.einsum("ar,cm->rcma", self._incidence_t, select).reshape(len(self._incidence) * columns, -1)
-        # Q = row . coef with coef = W + sum_j (D_j E_j - F_j): D_j, each agent's lazy trace scale, kept here.
-        self._value_coef = np.zeros(columns)
-        self._value_coef[W] = 1.0
-        self._value_coef[[c + 1 for c in self._agent_column.values()]] = -1.0
+        # Q = (W - sum_j F_j) + sum_j D_j E_j, with D_j each agent's lazy trace scale (its memory's delta_sum,
+        # mirrored here in agent order for _q).
         self._delta_sums = [0.0] * len(self.agents)
         self._agent_index = {agent: j for j, agent in enumerate(self.agents)}
         # The update of a decision state's block is `incidence @ M` with M (actions, columns): the actor's
@@ -227,10 +225,7 @@ class GraWoLF(Learner):
         block = self.table[rows]  # one gather for every action and column
         sums = (block.ravel() @ self._kernel).tolist()
         n = self.num_actions
-        prefs, avg_prefs, q = sums[:n], sums[n : 2 * n], sums[2 * n : 3 * n]
-        for j, delta_sum in enumerate(self._delta_sums):
-            if delta_sum:
-                q = [v + delta_sum * e for v, e in zip(q, sums[(3 + j) * n : (4 + j) * n], strict=True)]
+        prefs, avg_prefs, q = sums[:n], sums[n : 2 * n], self._q(sums)
         top = max(prefs)
         weights = [math.exp(p - top) for p in prefs]
         if not sample:
@@ -242,9 +237,17 @@ class GraWoLF(Learner):
             rows, key, action, weights, avg_prefs, q, time, obs, block, self._version, trace, memory.delta_sum
         )
 
+    def _q(self, sums: list[float]) -> list[float]:
+        """Every action's ``Q`` from a block's per-action sums (the kernel's output), with the current D_j."""
+        n = self.num_actions
+        q = sums[2 * n : 3 * n]
+        for j, delta_sum in enumerate(self._delta_sums):
+            if delta_sum:
+                q = [v + delta_sum * e for v, e in zip(q, sums[(3 + j) * n : (4 + j) * n], strict=True)]
+        return q
+
     def _set_delta_sum(self, agent: str, memory: _Memory, value: float) -> None:
         memory.delta_sum = value
-        self._value_coef[self._agent_column[agent]] = value
         self._delta_sums[self._agent_index[agent]] = value
 
     # -- learning -----------------------------------------------------------------------------------
@@ -343,7 +346,7 @@ class GraWoLF(Learner):
             q_sa = q[action] + (memory.delta_sum - decision.delta_sum) * decision.trace[action]
         else:
             block = self.table[rows]
-            q_sa = float(self._incidence_t[action] @ block @ self._value_coef)
+            q_sa = self._q((block.ravel() @ self._kernel).tolist())[action]
         column = self._agent_column[agent]
         inverse = 1.0 / memory.decay_product
         change = self._update_template.copy()
