@@ -97,11 +97,12 @@ class TileCoder:
     def rows(self, obs: Any) -> np.ndarray:
         """The observation's ``2 * num_tilings`` distinct rows, slot-major: position ``slot * num_tilings + t``.
 
-        Both slots of a tiling hash the same cell. Six numpy calls: this runs at every step of every agent.
+        Both slots of a tiling hash the same cell. A handful of numpy calls: this runs at every step of every
+        agent.
         """
         coordinates = (obs * self._inverse_widths + self._offsets).astype(np.uint64)
         if self._shift == 64:  # one cell per tiling: every observation shares it
-            return self._row_base.ravel()
+            return self._row_base.ravel().copy()
         return ((np.vecdot(coordinates, self._multipliers) >> self._shift) + self._row_base).ravel()
 
     def action_indices(self, obs: Any, action: int) -> np.ndarray:

@@ -212,7 +212,7 @@ def test_cached_blocks_give_the_same_learning_as_gathering_every_time(monkeypatc
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
 
 
-def test_a_learner_saved_mid_episode_continues_exactly():
+def test_a_learner_saved_mid_episode_continues_as_the_original():
     """The open decision is saved without its gathered rows; the restored learner gathers them again."""
     box = spaces.Box(-1, 1, (2,))
     rng = np.random.default_rng(4)
