@@ -34,7 +34,7 @@ import threading
 import time as walltime
 import zlib
 from collections import deque
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
@@ -311,14 +311,19 @@ class Runner:
             live = env.agents
             actions = {}
             for slot in active:
-                if not slot.open:  # a slot's transition closes exactly when it is ready again
-                    view = slot.view(obs)
-                    slot.decide(view, slot.learner.act(slot.id, view, slot.explore))
                 if slot.joint:
+                    if not slot.open:  # a slot's transition closes exactly when it is ready again
+                        view = slot.view(obs)
+                        slot.decide(view, slot.learner.act(slot.id, view, slot.explore))
                     for member, action in slot.env_actions.items():
                         if member in live:
                             actions[member] = action
                 else:
+                    if not slot.open:  # slot.view and slot.decide, inlined for the plain slot
+                        view = obs[slot.id]
+                        slot.obs, slot.action = view, slot.learner.act(slot.id, view, slot.explore)
+                        slot.reward, slot.elapsed, slot.start = 0.0, 0.0, slot.clock
+                        slot.open = True
                     actions[slot.id] = slot.action
             obs, rewards, terminations, truncations, infos = env.step(actions)
             steps += 1
@@ -333,19 +338,22 @@ class Runner:
                         terminations.get(m, True) or truncations.get(m, True) for m in members
                     )
                     now_ready = any(infos[m].get("ready", True) for m in members if m in infos)
+                    dt = float(info["dt"]) if slot.seconds else 1.0
+                    for m in members:
+                        reward_m = rewards.get(m, 0.0)
+                        if reward_m:
+                            returns[m] += reward_m
+                            discounted[m] += slot.gamma ** (slot.clock + dt if at_end else slot.clock) * reward_m
                 else:
                     m = slot.id
-                    members = slot.members
                     info = infos[m]
                     r = float(rewards[m])
                     terminated, truncated = bool(terminations[m]), bool(truncations[m])
                     now_ready = info.get("ready", True)
-                dt = float(info["dt"]) if slot.seconds else 1.0
-                for m in members:
-                    reward_m = rewards.get(m, 0.0)
-                    if reward_m:
-                        returns[m] += reward_m
-                        discounted[m] += slot.gamma ** (slot.clock + dt if at_end else slot.clock) * reward_m
+                    dt = float(info["dt"]) if slot.seconds else 1.0
+                    if r:
+                        returns[m] += r
+                        discounted[m] += slot.gamma ** (slot.clock + dt if at_end else slot.clock) * r
                 if r:
                     slot.reward += slot.gamma ** (slot.elapsed + dt if at_end else slot.elapsed) * r
                 slot.elapsed += dt
@@ -353,7 +361,10 @@ class Runner:
                 done = terminated or truncated
                 if done or now_ready:
                     if slot.learns:
-                        next_obs = slot.view(obs) if (slot.joint or slot.id in obs) else slot.obs
+                        if slot.joint:
+                            next_obs = slot.view(obs)
+                        else:  # an agent that left the env without terminating keeps its last observation
+                            next_obs = obs.get(slot.id, slot.obs)
                         transition = Transition(
                             slot.id,
                             slot.obs,
@@ -573,7 +584,7 @@ class Trainer:
                     or self.episode in config.checkpoint.keep_at
                 ):
                     self.save_checkpoint()
-                progress.update(self.episode, self._progress_text())
+                progress.update(self.episode, self._progress_text)
                 if self._stop_requested and not last:
                     interrupted = True
                     if self.run_dir is not None:
@@ -728,7 +739,8 @@ class _Progress:
         self.started = self.last_print = walltime.perf_counter()
         self.shown = False
 
-    def update(self, episode: int, text: str) -> None:
+    def update(self, episode: int, text: Callable[[], str]) -> None:
+        """Show progress after ``episode`` if it is time to; ``text()`` (the current metric) only then."""
         if self.mode == "off":
             return
         now = walltime.perf_counter()
@@ -736,10 +748,10 @@ class _Progress:
         if self.mode == "bar" and (now - self.last_print > 0.2 or done):
             frac = episode / self.total if self.total else 1.0
             bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
-            print(f"\r[{bar}] {self._line(episode, now, text)}", end="", file=self.stream, flush=True)
+            print(f"\r[{bar}] {self._line(episode, now, text())}", end="", file=self.stream, flush=True)
             self.last_print, self.shown = now, True
         elif self.mode == "lines" and (now - self.last_print >= self.interval or done):
-            print(self._line(episode, now, text), file=self.stream, flush=True)
+            print(self._line(episode, now, text()), file=self.stream, flush=True)
             self.last_print = now
 
     def _line(self, episode: int, now: float, text: str) -> str:
