@@ -47,6 +47,44 @@ if _FAST:
     get_angle = _lib.cpBodyGetAngle
     set_angular_velocity = _lib.cpBodySetAngularVelocity
 
+    def move_to_new_space(
+        bodies: list[pymunk.Body], shapes: list[pymunk.Shape], source: Any, template: pymunk.Space, free_source: bool
+    ) -> Any:
+        """Take ``bodies`` and ``shapes`` out of the space ``source`` and into a new one; return its handle.
+
+        The new space has ``template``'s gravity and collision slop and Chipmunk's other defaults, and
+        gets the bodies, then the shapes, in the given order: the same C state as a new ``pymunk.Space``
+        they are added to, without pymunk's per-object bookkeeping (which costs more than the rest of a
+        short episode's reset). The pymunk objects still name the space they were created in. With
+        ``free_source`` the old space (one this function made) is freed; release the last one with
+        :func:`release_space`.
+        """
+        for shape in shapes:
+            _lib.cpSpaceRemoveShape(source, shape._shape)
+        for body in bodies:
+            _lib.cpSpaceRemoveBody(source, body._body)
+        if free_source:
+            _lib.cpSpaceFree(source)
+        space = _lib.cpSpaceNew()
+        _lib.cpSpaceSetGravity(space, tuple(template.gravity))
+        _lib.cpSpaceSetCollisionSlop(space, template.collision_slop)
+        for body in bodies:
+            _lib.cpSpaceAddBody(space, body._body)
+        for shape in shapes:
+            _lib.cpSpaceAddShape(space, shape._shape)
+        return space
+
+    def release_space(space: Any, bodies: list[pymunk.Body], shapes: list[pymunk.Shape]) -> None:
+        """Free a space from :func:`move_to_new_space`, first taking its bodies and shapes out (so that
+        pymunk, freeing them later, finds them in no space)."""
+        for shape in shapes:
+            if _lib.cpShapeGetSpace(shape._shape) == space:
+                _lib.cpSpaceRemoveShape(space, shape._shape)
+        for body in bodies:
+            if _lib.cpBodyGetSpace(body._body) == space:
+                _lib.cpSpaceRemoveBody(space, body._body)
+        _lib.cpSpaceFree(space)
+
 else:  # pragma: no cover - the public API, same signatures
 
     def raw_space(space: pymunk.Space) -> Any:

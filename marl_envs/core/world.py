@@ -7,6 +7,7 @@ space would carry that hidden state from one episode into the next.
 from __future__ import annotations
 
 import math
+import weakref
 
 import pymunk
 
@@ -42,32 +43,52 @@ class World:
     state that would leak from one episode into the next). Building walls and discs anew costs more
     than the rest of a short episode, so the shapes persist and only the space is new: a removed body
     leaves its contacts behind in the old space.
+
+    Step the world with :attr:`step` (or :func:`pymunk_fast.step` on :attr:`handle`): where pymunk's C
+    layer is reachable, rebuilt spaces are made through :mod:`~marl_envs.core.pymunk_fast` and exist
+    only as that handle, and :attr:`space` stays the ``pymunk.Space`` the world was built in (its
+    settings, and the order its bodies and shapes were added in).
     """
 
     def __init__(self, field: Field | None = None, *, wall_thickness: float = 0.05) -> None:
         self.space = make_space(field, wall_thickness=wall_thickness)
         self.robots: list[DiscRobot] = []
         self.step = space_stepper(self.space)
+        #: The current space's handle for :mod:`~marl_envs.core.pymunk_fast` (new at every rebuild).
+        self.handle = pymunk_fast.raw_space(self.space)
+        self._release: weakref.finalize | None = None
 
     def add_robot(self, radius: float, mass: float = 1.0, elasticity: float = 0.0, friction: float = 0.0) -> DiscRobot:
+        if self._release is not None:
+            raise RuntimeError("add robots before the first rebuild()")
         robot = DiscRobot(self.space, 0.0, 0.0, radius, mass=mass, elasticity=elasticity, friction=friction)
         self.robots.append(robot)
         return robot
 
-    def rebuild(self) -> pymunk.Space:
-        """Move every body and shape into a new space (robots at rest where they were) and return it."""
-        old = self.space
-        items = [*old.bodies, *old.shapes]
-        old.remove(*items)
-        space = pymunk.Space()
-        space.gravity = old.gravity
-        space.collision_slop = old.collision_slop
-        space.add(*items)
+    def rebuild(self) -> None:
+        """Move every body and shape into a new space, robots at rest where they were."""
+        if pymunk_fast.is_fast():
+            bodies, shapes = list(self.space.bodies), list(self.space.shapes)
+            first = self._release is None
+            if not first:
+                self._release.detach()
+            self.handle = pymunk_fast.move_to_new_space(bodies, shapes, self.handle, self.space, not first)
+            self._release = weakref.finalize(self, pymunk_fast.release_space, self.handle, bodies, shapes)
+            handle, step = self.handle, pymunk_fast.step
+            self.step = lambda dt: step(handle, dt)
+        else:  # pragma: no cover - pymunk's public API
+            old = self.space
+            items = [*old.bodies, *old.shapes]
+            old.remove(*items)
+            space = pymunk.Space()
+            space.gravity = old.gravity
+            space.collision_slop = old.collision_slop
+            space.add(*items)
+            self.space = space
+            self.step = space_stepper(space)
+            self.handle = pymunk_fast.raw_space(space)
         for robot in self.robots:
             robot.body.velocity = (0.0, 0.0)
-        self.space = space
-        self.step = space_stepper(space)
-        return space
 
 
 def space_stepper(space: pymunk.Space):

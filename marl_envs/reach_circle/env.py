@@ -12,15 +12,16 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
-from marl_envs.core import validation
+from marl_envs.core import pymunk_fast, validation
 from marl_envs.core.geometry import Field
 from marl_envs.core.latency import DelayLine
 from marl_envs.core.motion import HolonomicNavigator
-from marl_envs.core.world import World, confine, separate_discs
+from marl_envs.core.world import World
 
 ATTACKER, DEFENDER = "attacker", "defender"
 NUM_POINTS = 7  # the discrete action's points on the action line
 CENTRE_POINT = NUM_POINTS // 2
+_LINE_POSITIONS = tuple((k - CENTRE_POINT) / CENTRE_POINT for k in range(NUM_POINTS))  # in [-1, 1]
 
 # A frame of the world: (ax, ay, avx, avy, dx, dy, dvx, dvy), world coordinates.
 WorldFrame = tuple[float, float, float, float, float, float, float, float]
@@ -233,8 +234,8 @@ class ReachCircleEnv(ParallelEnv):
         self._world = World(self.field)
         self._attacker = self._world.add_robot(self.robot_radius)
         self._defender = self._world.add_robot(self.robot_radius)
-        self._read_attacker, self._write_attacker = self._attacker.state_reader(), self._attacker.velocity_writer()
-        self._read_defender, self._write_defender = self._defender.state_reader(), self._defender.velocity_writer()
+        self._attacker_handle = pymunk_fast.raw_body(self._attacker.body)
+        self._defender_handle = pymunk_fast.raw_body(self._defender.body)
         self._renderer = None
         self._trails: dict[str, deque[tuple[float, float]]] = {}
         self._targets: dict[str, tuple[float, float]] = {}
@@ -287,16 +288,30 @@ class ReachCircleEnv(ParallelEnv):
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
         validation.check_step_agents(self.metadata["name"], self.agents, actions)
-        attacker_position = self._line_position(ATTACKER, actions[ATTACKER])
-        defender_position = self._line_position(DEFENDER, actions[DEFENDER])
+        attacker_action, defender_action = actions[ATTACKER], actions[DEFENDER]
+        # The discrete actions' common case inline (validated as _line_position does).
+        if type(attacker_action) is int and 0 <= attacker_action < NUM_POINTS and not self.continuous_actions:
+            attacker_position = _LINE_POSITIONS[attacker_action]
+        else:
+            attacker_position = self._line_position(ATTACKER, attacker_action)
+        if type(defender_action) is int and 0 <= defender_action < NUM_POINTS and not self.continuous_actions:
+            defender_position = _LINE_POSITIONS[defender_action]
+        else:
+            defender_position = self._line_position(DEFENDER, defender_action)
 
         now = self._history.latest
         seen_by_defender = self._history.delayed
+        arena = self._arena
+        x_lo, x_hi, y_lo, y_hi = arena.x_min, arena.x_max, arena.y_min, arena.y_max
+        # action_point and Field.clamp, inlined: the attacker heads for its point, the defender for the
+        # midpoint between the delayed attacker and its own point.
         ax, ay = now[0], now[1]
-        att_target = self._arena.clamp(*action_point(ax, ay, attacker_position))
+        px, py = -1.5 * attacker_position * ay, 1.5 * attacker_position * ax
+        att_target = (min(max(px, x_lo), x_hi), min(max(py, y_lo), y_hi))
         dax, day = seen_by_defender[0], seen_by_defender[1]
-        px, py = action_point(dax, day, defender_position)
-        def_target = self._arena.clamp((dax + px) / 2, (day + py) / 2)
+        px, py = -1.5 * defender_position * day, 1.5 * defender_position * dax
+        px, py = (dax + px) / 2, (day + py) / 2
+        def_target = (min(max(px, x_lo), x_hi), min(max(py, y_lo), y_hi))
         self._targets = {ATTACKER: att_target, DEFENDER: def_target}
 
         reached, frames = self._simulate(att_target, def_target)
@@ -310,7 +325,7 @@ class ReachCircleEnv(ParallelEnv):
         rewards = {ATTACKER: reward, DEFENDER: -reward}
         terminations = dict.fromkeys(agents, reached)
         truncations = dict.fromkeys(agents, truncated)
-        infos = {agent: {"time": self._time, "dt": dt} for agent in agents}
+        infos = {ATTACKER: {"time": self._time, "dt": dt}, DEFENDER: {"time": self._time, "dt": dt}}
         if reached or truncated:
             self.agents = []
         if self.render_mode is not None:
@@ -328,12 +343,18 @@ class ReachCircleEnv(ParallelEnv):
     def _simulate(self, att_target: tuple[float, float], def_target: tuple[float, float]) -> tuple[bool, int]:
         """Run one decision period; returns (attacker reached the circle, frames simulated).
 
-        The hot loop of the env: state is read from pymunk once per physics step as plain floats, and
-        the overlap/wall/speed projections only touch pymunk when a limit is actually violated.
+        The hot loop of the env: pymunk is called through :mod:`~marl_envs.core.pymunk_fast`, its state
+        read once per physics step as plain floats, and the overlap/wall/speed projections only run when a
+        limit is actually violated.
         """
-        step_space, steer = self._world.step, self._navigator.command_one
-        read_a, read_d = self._read_attacker, self._read_defender
-        write_a, write_d = self._write_attacker, self._write_defender
+        step, get_p, get_v, set_v = (
+            pymunk_fast.step,
+            pymunk_fast.get_position,
+            pymunk_fast.get_velocity,
+            pymunk_fast.set_velocity,
+        )
+        space, attacker, defender = self._world.handle, self._attacker_handle, self._defender_handle
+        steer, push = self._navigator.command_one, self._history.push
         h = self.frame_time / self.substeps
         gap2 = (2 * self.robot_radius) ** 2
         vmax2 = self.max_speed**2
@@ -342,37 +363,87 @@ class ReachCircleEnv(ParallelEnv):
         circle2 = self.circle_radius**2
         atx, aty = att_target
         dtx, dty = def_target
-        ax, ay, avx, avy = read_a()
-        dx, dy, dvx, dvy = read_d()
+        p, v = get_p(attacker), get_v(attacker)
+        ax, ay, avx, avy = p.x, p.y, v.x, v.y
+        p, v = get_p(defender), get_v(defender)
+        dx, dy, dvx, dvy = p.x, p.y, v.x, v.y
         for frame in range(1, self.frames_per_decision + 1):
             for _ in range(self.substeps):
-                write_a(*steer(ax, ay, avx, avy, atx, aty, h, dx, dy))
-                write_d(*steer(dx, dy, dvx, dvy, dtx, dty, h, ax, ay))
-                step_space(h)
-                ax, ay, avx, avy = read_a()
-                dx, dy, dvx, dvy = read_d()
+                set_v(attacker, steer(ax, ay, avx, avy, atx, aty, h, dx, dy))
+                set_v(defender, steer(dx, dy, dvx, dvy, dtx, dty, h, ax, ay))
+                step(space, h)
+                p, v = get_p(attacker), get_v(attacker)
+                ax, ay, avx, avy = p.x, p.y, v.x, v.y
+                p, v = get_p(defender), get_v(defender)
+                dx, dy, dvx, dvy = p.x, p.y, v.x, v.y
                 if (
                     (dx - ax) ** 2 + (dy - ay) ** 2 < gap2
                     or not (x_lo <= ax <= x_hi and y_lo <= ay <= y_hi and x_lo <= dx <= x_hi and y_lo <= dy <= y_hi)
                     or avx * avx + avy * avy > vmax2
                     or dvx * dvx + dvy * dvy > vmax2
                 ):
-                    self._project()
-                    ax, ay, avx, avy = read_a()
-                    dx, dy, dvx, dvy = read_d()
-            self._history.push((ax, ay, avx, avy, dx, dy, dvx, dvy))
+                    ax, ay, avx, avy, dx, dy, dvx, dvy = self._project(ax, ay, avx, avy, dx, dy, dvx, dvy)
+            push((ax, ay, avx, avy, dx, dy, dvx, dvy))
             if ax * ax + ay * ay < circle2:
                 return True, frame
         return False, self.frames_per_decision
 
-    def _project(self) -> None:
-        """Undo what pymunk's soft contacts allow: overlap, sinking into walls, speed above the limit."""
-        a_body, d_body = self._attacker.body, self._defender.body
-        separate_discs(a_body, d_body, 2 * self.robot_radius)
-        confine(a_body, self._arena)
-        confine(d_body, self._arena)
-        _cap_speed(a_body, self.max_speed)
-        _cap_speed(d_body, self.max_speed)
+    def _project(
+        self, ax: float, ay: float, avx: float, avy: float, dx: float, dy: float, dvx: float, dvy: float
+    ) -> WorldFrame:
+        """Undo what pymunk's soft contacts allow: overlap, sinking into walls, speed above the limit.
+
+        On the two robots' state as floats, writing back only what changes; the same operations as
+        :func:`~marl_envs.core.world.separate_discs`, :func:`~marl_envs.core.world.confine` and a speed
+        cap, in that order.
+        """
+        set_p, set_v = pymunk_fast.set_position, pymunk_fast.set_velocity
+        attacker, defender = self._attacker_handle, self._defender_handle
+        # Push the discs apart to touching, and remove the part of their relative velocity that closes.
+        min_distance = 2 * self.robot_radius
+        nx, ny = dx - ax, dy - ay
+        dist = math.hypot(nx, ny)
+        if dist < min_distance:
+            if dist < 1e-12:
+                nx, ny, dist = 1.0, 0.0, 1.0  # coincident centres: separate along +x, deterministically
+            nx, ny = nx / dist, ny / dist
+            shift = 0.5 * (min_distance - dist) * (1.0 + 1e-9)
+            ax, ay, dx, dy = ax - nx * shift, ay - ny * shift, dx + nx * shift, dy + ny * shift
+            set_p(attacker, (ax, ay))
+            set_p(defender, (dx, dy))
+            closing = (avx - dvx) * nx + (avy - dvy) * ny
+            if closing > 0.0:
+                half = 0.5 * closing
+                avx, avy, dvx, dvy = avx - nx * half, avy - ny * half, dvx + nx * half, dvy + ny * half
+                set_v(attacker, (avx, avy))
+                set_v(defender, (dvx, dvy))
+        # Back inside the field (less the radius), stopping the velocity into the wall.
+        arena = self._arena
+        x, y = arena.clamp(ax, ay)
+        if x != ax or y != ay:
+            avx, avy = (0.0 if x != ax else avx), (0.0 if y != ay else avy)
+            ax, ay = x, y
+            set_p(attacker, (ax, ay))
+            set_v(attacker, (avx, avy))
+        x, y = arena.clamp(dx, dy)
+        if x != dx or y != dy:
+            dvx, dvy = (0.0 if x != dx else dvx), (0.0 if y != dy else dvy)
+            dx, dy = x, y
+            set_p(defender, (dx, dy))
+            set_v(defender, (dvx, dvy))
+        # Contacts can hand a robot a little of its opponent's momentum; the motors cannot exceed vmax.
+        vmax = self.max_speed
+        speed2 = avx * avx + avy * avy
+        if speed2 > vmax * vmax:
+            scale = vmax / math.sqrt(speed2)
+            avx, avy = avx * scale, avy * scale
+            set_v(attacker, (avx, avy))
+        speed2 = dvx * dvx + dvy * dvy
+        if speed2 > vmax * vmax:
+            scale = vmax / math.sqrt(speed2)
+            dvx, dvy = dvx * scale, dvy * scale
+            set_v(defender, (dvx, dvy))
+        return ax, ay, avx, avy, dx, dy, dvx, dvy
 
     # -- observations -------------------------------------------------------------------------------
     def _observe_all(self) -> dict[str, np.ndarray]:
@@ -385,7 +456,9 @@ class ReachCircleEnv(ParallelEnv):
                 ATTACKER: np.array(attacker_view, dtype=np.float32),
                 DEFENDER: np.array(defender_view, dtype=np.float32),
             }
-        return {ATTACKER: _rotated(attacker_view), DEFENDER: _rotated(defender_view)}
+        # One array for both (a row each): half the numpy calls of one array per agent.
+        both = np.array((_rotated(attacker_view), _rotated(defender_view)), dtype=np.float32)
+        return {ATTACKER: both[0], DEFENDER: both[1]}
 
     def state(self) -> np.ndarray:
         """The current global state ``[ax, ay, avx, avy, dx, dy, dvx, dvy]``, without latency."""
@@ -439,7 +512,7 @@ class ReachCircleEnv(ParallelEnv):
             self._renderer = None
 
 
-def _rotated(view: WorldFrame) -> np.ndarray:
+def _rotated(view: WorldFrame) -> tuple[float, ...]:
     """The 7-value observation: the world turned so that the attacker lies on the positive x axis."""
     ax, ay, avx, avy, dx, dy, dvx, dvy = view
     d = math.hypot(ax, ay)
@@ -447,27 +520,15 @@ def _rotated(view: WorldFrame) -> np.ndarray:
         c, s = ax / d, ay / d
     else:
         c, s = 1.0, 0.0
-    return np.array(
-        (
-            d,
-            c * avx + s * avy,
-            c * avy - s * avx,
-            c * dx + s * dy,
-            c * dy - s * dx,
-            c * dvx + s * dvy,
-            c * dvy - s * dvx,
-        ),
-        dtype=np.float32,
+    return (
+        d,
+        c * avx + s * avy,
+        c * avy - s * avx,
+        c * dx + s * dy,
+        c * dy - s * dx,
+        c * dvx + s * dvy,
+        c * dvy - s * dvx,
     )
-
-
-def _cap_speed(body: Any, vmax: float) -> None:
-    # Contacts can hand a robot a little of its opponent's momentum; the motors cannot exceed vmax.
-    v = body.velocity
-    speed2 = v.x * v.x + v.y * v.y
-    if speed2 > vmax * vmax:
-        scale = vmax / math.sqrt(speed2)
-        body.velocity = (v.x * scale, v.y * scale)
 
 
 def _check_count(name: str, value: Any) -> int:
