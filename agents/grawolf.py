@@ -23,11 +23,14 @@ decision at ``s'`` (so ``a'`` is drawn from the policy just updated) and ``Q(s',
 step with ``delta = R + gamma^dt Q(s', a') - Q(s, a)``, both ``Q`` from the weights before it.
 See ``docs/agents/grawolf.md``.
 
-**Implementation.** The weights live in one table of rows ``(theta, theta_avg, count, w, E_j, F_j ...)``.
-A decision gathers its state's rows once; one matrix-vector product turns them into every action's
-``theta . phi``, ``theta_avg . phi`` and ``Q``; the block is kept with the decision and, if nothing else
-wrote to the table since (a version counter says), updated in place and scattered back when the decision
-closes: one gather and one scatter per decision. The eligibility trace is kept in a lazy, exact form: with
+**Implementation.** The weights live in one table of rows ``(theta, theta_avg, count, w, E_j, F_j ...)``,
+grouped into the feature map's cells (one row per action slot). A decision gathers its state's cells once,
+into its agent's preallocated workspace; one matrix-vector product turns them into every action's
+``theta . phi``, ``theta_avg . phi`` and ``Q``. When the decision closes, and if nothing else wrote to the
+table since (a version counter says), one matrix product of ``[I | incidence]`` with the block stacked on
+the per-action change (actor step, update counts, trace additions) gives the updated block, which is
+scattered back: one gather and one scatter per decision, and about fifteen numpy calls in all (each costs
+about a microsecond here, more than the arithmetic). The eligibility trace is kept in a lazy, exact form: with
 ``C_t`` the product of the trace decays so far, ``e_t = C_t E_t`` and ``w_t = W + D_t E_t - F_t``, where
 ``E += phi / C``, ``F += D phi / C`` and ``D += beta delta C`` each touch only the 16 active rows, so a step
 costs the same however long the trace is; it is folded into ``W`` at the end of the episode (and
@@ -36,10 +39,12 @@ renormalised if ``C`` gets small).
 
 from __future__ import annotations
 
-import math
 import operator
+from bisect import bisect_right
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from itertools import accumulate
+from math import exp
 from typing import Any, Literal
 
 import numpy as np
@@ -53,6 +58,7 @@ THETA, AVG, COUNT, W = 0, 1, 2, 3  # table columns; then E_j, F_j for each agent
 # Fold the lazy trace into W when the decay product C gets this small: D E and F grow like 1 / C and
 # cancel in w = W + D E - F, so C must not get so small that their rounding errors show.
 _RENORMALISE_BELOW = 1e-8
+_UNIFORM_BLOCK = 256  # uniform draws taken from the generator at once
 
 
 @dataclass
@@ -86,17 +92,16 @@ class Config:
 class _Decision:
     """What was computed at one decision: reused for acting, for the actor step and for merging."""
 
-    rows: np.ndarray  # the observation's distinct table rows, slot-major: its features, and its key
-    key: bytes  # rows.tobytes(), compared at every step (decision rule: same rows, same features)
+    cells: np.ndarray  # the observation's active cells (one per tiling): its features, and its key
+    key: bytes  # cells.tobytes(), compared at every step (decision rule: same cells, same features)
     action: int
     weights: list[float]  # exp(theta . phi(s, a) - max): the Gibbs policy, unnormalised
     avg_prefs: list[float]  # theta_avg . phi(s, a): the average policy's preferences
     q: list[float]  # Q of every action, from the weights when the decision was taken
     time: float  # since the trial began, learner time unit
     obs: Any = None  # the observation object it was made for (not saved)
-    # Not saved either: the gathered rows, valid while the table's version is unchanged, and what turns
-    # q into Q with the deciding agent's newer D (Q = q + (D - delta_sum) * trace, see _update).
-    block: np.ndarray | None = None
+    # Not saved either: the table version of the block gathered into the agent's workspace (-1: none,
+    # gather again), and what turns q into Q with the agent's newer D (Q = q + (D - delta_sum) * trace).
     version: int = -1
     trace: list[float] | None = None  # the deciding agent's E summed per action
     delta_sum: float = 0.0  # its D when the decision was taken
@@ -116,7 +121,22 @@ class _Memory:
     decay_product: float = 1.0  # C
     delta_sum: float = 0.0  # D
     last_elapsed: float | None = None  # duration of the previous transition (trace decay)
-    touched: list[np.ndarray] | None = None  # row blocks whose E, F columns the episode wrote
+    touched: list[np.ndarray] | None = None  # per update, the cells whose E, F columns it wrote
+
+
+class _Workspace:
+    """One agent's preallocated arrays: its open decision's gathered block, with the update's per-action
+    change stacked below it so that one matrix product gives the updated block."""
+
+    def __init__(self, tilings: int, slots: int, actions: int, columns: int, count_vector: np.ndarray) -> None:
+        positions = tilings * slots
+        self.stack = np.zeros((positions + actions, columns))
+        block = self.stack[:positions]
+        self.cells = block.reshape(tilings, slots, columns)  # the gather's target
+        self.flat = block.reshape(-1)  # the kernel's input
+        self.change = self.stack[positions:]  # (actions, columns); zero but for COUNT between updates
+        self.change[:, COUNT] = count_vector
+        self.change_theta = self.change[:, THETA]
 
 
 class GraWoLF(Learner):
@@ -137,6 +157,9 @@ class GraWoLF(Learner):
         self._agent_column = {agent: W + 1 + 2 * j for j, agent in enumerate(self.agents)}  # E_j; F_j is next
         self.table = np.zeros((self.features.table_size, W + 1 + 2 * len(self.agents)))
         self.rng = np.random.default_rng(spec.seed)
+        # The policy's uniform draws, taken from rng a block at a time (the same stream as one at a time,
+        # at a fraction of the per-call cost); kept in pop order and saved with the state.
+        self._uniforms: list[float] = []
         self.trials = 0
         self.updates = 0  # actor updates
         self.win_rate_updates = 0  # ... that used delta_win
@@ -144,61 +167,80 @@ class GraWoLF(Learner):
         self._episode_updates = 0
         self._memory: dict[str, _Memory] = {agent: _Memory() for agent in self.agents}
         features = self.features
-        tilings, n = features.num_tilings, self.num_actions
+        tilings, slots, n = features.num_tilings, features.slots, self.num_actions
         columns = self.table.shape[1]
-        # An observation's rows are slot-major: position slot * tilings + t. Action a's active rows are
-        # positions slot[t, a] * tilings + t; `incidence` (positions, actions) marks them, so one matmul
-        # turns a gathered block of rows into per-action sums, and its transpose spreads per-action
-        # steps back onto the rows.
-        action_rows = (features.slot * tilings + np.arange(tilings)[:, None]).T  # (actions, tilings)
-        self._incidence = np.zeros((tilings * features.slots, n))
+        # The table seen as cells of `slots` rows: one fancy index gathers a state's every row.
+        self._cell_table = self.table.reshape(features.num_cells, slots, columns)
+        # A gathered block, flattened, has position t * slots + slot for tiling t's row of that slot.
+        # Action a's active rows are positions t * slots + slot[t, a]; `incidence` (positions, actions)
+        # marks them, so one matmul turns a block into per-action sums, and one spreads per-action steps
+        # back onto the rows.
+        positions = tilings * slots
+        self._incidence = np.zeros((positions, n))
         for action in range(n):
-            self._incidence[action_rows[action], action] = 1.0
-        self._incidence_t = np.ascontiguousarray(self._incidence.T)
+            self._incidence[np.arange(tilings) * slots + features.slot[:, action], action] = 1.0
         self._inv_tilings = 1.0 / tilings
+        self._always_win, self._switch = config.variant == "slow", config.variant == "wolf"
+        self._lam = config.lam
+        self._decision_rule = config.decision_rule
         self._rate_values = self._rates()  # (beta, delta_win, delta_lose) per tiling, refreshed every episode
         # One matrix-vector product turns a gathered block into per-action sums of theta, theta_avg,
         # W - sum_j F_j and each E_j: the kernel is the incidence (rows -> actions) times a column selection.
+        # Q adds sum_j D_j E_j, D_j being agent j's lazy trace scale (its memory's delta_sum, mirrored
+        # here in agent order for _q).
         select = np.zeros((columns, 3 + len(self.agents)))
         select[THETA, 0] = select[AVG, 1] = select[W, 2] = 1.0
         for j, column in enumerate(self._agent_column.values()):
             select[column + 1, 2] = -1.0
             select[column, 3 + j] = 1.0
-        self._kernel = np.einsum("ar,cm->rcma", self._incidence_t, select).reshape(len(self._incidence) * columns, -1)
-        # Q = (W - sum_j F_j) + sum_j D_j E_j, with D_j each agent's lazy trace scale (its memory's delta_sum,
-        # mirrored here in agent order for _q).
+        self._kernel = np.einsum("pa,cm->pcma", self._incidence, select).reshape(positions * columns, -1)
         self._delta_sums = [0.0] * len(self.agents)
         self._agent_index = {agent: j for j, agent in enumerate(self.agents)}
-        # The update of a decision state's block is `incidence @ M` with M (actions, columns): the actor's
+        # The update of a decision state's block adds `incidence @ M`, M (actions, columns): the actor's
         # per-action step in THETA, phi(s, a)'s trace additions in E_j and F_j, and in COUNT a vector whose
         # spread is 1 on every row (with two slots per tiling, the two extreme actions cover every row).
-        self._update_template = np.zeros((n, columns))
+        # The workspace stacks M under the block, so `[I | incidence] @ [block; M]` is the whole update.
+        count_vector = None
         for candidate in (np.eye(n)[0] + np.eye(n)[-1], np.ones(n)):
-            if np.array_equal(self._incidence @ candidate, np.ones(len(self._incidence))):
-                self._update_template[:, COUNT] = candidate
+            if np.array_equal(self._incidence @ candidate, np.ones(positions)):
+                count_vector = candidate
                 break
-        else:  # pragma: no cover - every feature map here has one of the two
+        if count_vector is None:  # pragma: no cover - every feature map here has one of the two
             raise ValueError(f"learner {self.name!r}: no action vector covers every feature row once")
-        self._version = 0  # bumped at every write to the table: a decision's gathered block is then stale
+        self._augmented = np.hstack([np.eye(positions), self._incidence])
+        self._workspaces = {agent: _Workspace(tilings, slots, n, columns, count_vector) for agent in self.agents}
+        self._updated = np.zeros((positions, columns))  # the product's output, scattered back
+        self._updated_cells = self._updated.reshape(tilings, slots, columns)
+        self._updated_theta = self._updated[:, THETA]
+        self._updated_average = self._updated[:, AVG]
+        self._updated_count = self._updated[:, COUNT]
+        self._version = 0  # bumped at every write to the table: a gathered block is then stale
+        self._fold_mix = {}  # per agent, _fold_trace's column mix: its D and C entries set at each fold
+        for agent, column in self._agent_column.items():
+            mix = self._fold_mix[agent] = np.eye(columns)
+            mix[column + 1, W] = -1.0
+            mix[column + 1, column + 1] = 0.0
 
     # -- acting -------------------------------------------------------------------------------------
     def act(self, agent: str, obs: Any, explore: bool = True) -> int:
-        memory = self._memory_of(agent)
+        try:
+            memory = self._memory[agent]
+        except KeyError:
+            memory = self._memory_of(agent)  # raises the clear error
         decision = memory.decision
-        if decision is not None and decision.obs is obs:
+        if decision is not None and decision.obs is obs:  # observe() decided at this very observation
             return decision.action + self.action_start
-        rows = self.features.rows(obs)
-        key = rows.tobytes()
-        if decision is not None and self.config.decision_rule and key == decision.key:
+        cells = self.features.cells(obs)
+        key = cells.tobytes()
+        if decision is not None and self._decision_rule and key == decision.key:
             decision.obs = obs
             return decision.action + self.action_start
         time = 0.0 if decision is None else decision.time
-        memory.decision = self._decide(agent, memory, obs, rows, key, time, sample=True)
+        memory.decision = self._decide(agent, memory, obs, cells, key, time, sample=True)
         return memory.decision.action + self.action_start
 
     def _look(self, obs: Any) -> _Decision:
-        rows = self.features.rows(obs)
-        return self._decide(None, None, obs, rows, b"", 0.0, sample=False)
+        return self._decide(None, None, obs, self.features.cells(obs), b"", 0.0, sample=False)
 
     def policy(self, obs: Any) -> np.ndarray:
         """The Gibbs policy's probabilities at ``obs`` (no side effects)."""
@@ -217,28 +259,43 @@ class GraWoLF(Learner):
         agent: str | None,
         memory: _Memory | None,
         obs: Any,
-        rows: np.ndarray,
+        cells: np.ndarray,
         key: bytes,
         time: float,
         sample: bool,
     ) -> _Decision:
-        block = self.table[rows]  # one gather for every action and column
-        sums = (block.ravel() @ self._kernel).tolist()
+        """A decision at ``obs``; with ``sample``, for ``agent``, gathered into its workspace."""
         n = self.num_actions
-        prefs, avg_prefs, q = sums[:n], sums[n : 2 * n], self._q(sums)
+        if sample:
+            workspace = self._workspaces[agent]
+            self._cell_table.take(cells, axis=0, out=workspace.cells, mode="clip")  # cells are in range
+            sums = (workspace.flat @ self._kernel).tolist()
+        else:
+            sums = (self._cell_table[cells].ravel() @ self._kernel).tolist()
+        prefs, avg_prefs = sums[:n], sums[n : 2 * n]
+        if len(self._delta_sums) == 1:  # one agent: _q, inlined
+            delta_sum = self._delta_sums[0]
+            q = sums[2 * n : 3 * n]
+            if delta_sum:
+                q = [v + delta_sum * e for v, e in zip(q, sums[3 * n :], strict=True)]
+        else:
+            q = self._q(sums)
         top = max(prefs)
-        weights = [math.exp(p - top) for p in prefs]
+        weights = [exp(p - top) for p in prefs]
         if not sample:
-            return _Decision(rows, key, -1, weights, avg_prefs, q, time, obs)
-        action = _sample(weights, self.rng.random() * sum(weights))
+            return _Decision(cells, key, -1, weights, avg_prefs, q, time, obs)
+        cumulative = list(accumulate(weights))
+        # The first action whose cumulative weight exceeds a uniform draw in [0, total).
+        uniforms = self._uniforms
+        if not uniforms:
+            uniforms.extend(reversed(self.rng.random(_UNIFORM_BLOCK).tolist()))
+        action = min(bisect_right(cumulative, uniforms.pop() * cumulative[-1]), n - 1)
         j = 3 + self._agent_index[agent]
         trace = sums[j * n : (j + 1) * n]
-        return _Decision(
-            rows, key, action, weights, avg_prefs, q, time, obs, block, self._version, trace, memory.delta_sum
-        )
+        return _Decision(cells, key, action, weights, avg_prefs, q, time, obs, self._version, trace, memory.delta_sum)
 
     def _q(self, sums: list[float]) -> list[float]:
-        """Every action's ``Q`` from a block's per-action sums (the kernel's output), with the current D_j."""
+        """Every action's ``Q`` from the kernel's per-action sums, with the current D_j."""
         n = self.num_actions
         q = sums[2 * n : 3 * n]
         for j, delta_sum in enumerate(self._delta_sums):
@@ -260,7 +317,10 @@ class GraWoLF(Learner):
 
     def observe(self, transition: Transition) -> Stats:
         agent = transition.agent
-        memory = self._memory_of(agent)
+        try:
+            memory = self._memory[agent]
+        except KeyError:
+            memory = self._memory_of(agent)  # raises the clear error
         decision = memory.decision
         if decision is None:
             raise ValueError(f"learner {self.name!r}: a transition of {agent!r} arrived before it acted")
@@ -272,9 +332,9 @@ class GraWoLF(Learner):
         next_obs = transition.next_obs
         done = transition.terminated or transition.truncated
         if not done:
-            rows = self.features.rows(next_obs)
-            key = rows.tobytes()
-            if self.config.decision_rule and key == decision.key:
+            cells = self.features.cells(next_obs)
+            key = cells.tobytes()
+            if self._decision_rule and key == decision.key:
                 # The paper's rule: the tiles did not change, so no new decision and no update.
                 memory.pending_reward, memory.pending_elapsed = reward, elapsed
                 decision.obs = next_obs
@@ -285,7 +345,7 @@ class GraWoLF(Learner):
         next_decision = None
         if not done:
             time = transition.time + transition.elapsed
-            next_decision = self._decide(agent, memory, next_obs, rows, key, time, sample=True)
+            next_decision = self._decide(agent, memory, next_obs, cells, key, time, sample=True)
             bootstrap = next_decision.q[next_decision.action]
         elif transition.truncated:
             final = self._look(next_obs)
@@ -294,7 +354,8 @@ class GraWoLF(Learner):
             bootstrap = 0.0
         # Critic: D steps by the TD error, which moves every weight in the trace at once.
         td_error = reward + self.gamma**elapsed * bootstrap - q_sa
-        self._set_delta_sum(agent, memory, memory.delta_sum + self._rate_values[0] * td_error * memory.decay_product)
+        delta_sum = memory.delta_sum + self._rate_values[0] * td_error * memory.decay_product
+        memory.delta_sum = self._delta_sums[self._agent_index[agent]] = delta_sum  # _set_delta_sum, inlined
         memory.last_elapsed = elapsed
         memory.decision = next_decision
         memory.pending_reward = memory.pending_elapsed = 0.0
@@ -313,8 +374,8 @@ class GraWoLF(Learner):
     def _update(self, agent: str, memory: _Memory, decision: _Decision) -> float:
         """The actor step at the decision's state and ``phi(s, a)`` into the trace; returns ``Q(s, a)``.
 
-        The block of rows gathered when the decision was made is updated in place and written back
-        (gathered again if the table changed since: another agent of a shared learner wrote, or a fold).
+        The block gathered into the agent's workspace when the decision was made is updated and written
+        back (gathered again if the table changed since: another agent of a shared learner wrote, or a fold).
         The 7-action vectors are Python floats: for vectors this short, numpy's per-call cost is most of
         the time (see benchmarks/learner_speed.py).
         """
@@ -324,12 +385,11 @@ class GraWoLF(Learner):
         total = sum(weights)
         value = sum(map(operator.mul, weights, q)) / total
         top = max(decision.avg_prefs)
-        avg_weights = [math.exp(p - top) for p in decision.avg_prefs]
+        avg_weights = [exp(p - top) for p in decision.avg_prefs]
         avg_value = sum(map(operator.mul, avg_weights, q)) / sum(avg_weights)
         # Actor: WoLF picks the rate from the values of the current and the average policy under Q.
         winning = value > avg_value  # is_winning(), on floats
-        variant = self.config.variant
-        use_win = variant == "slow" or (variant == "wolf" and winning)
+        use_win = self._always_win or (self._switch and winning)
         self.updates += 1
         self._episode_updates += 1
         self.win_rate_updates += use_win
@@ -337,47 +397,56 @@ class GraWoLF(Learner):
         scale = (delta_win if use_win else delta_lose) * self.gamma**decision.time / total
         # Critic's trace: decay it (the product C) before phi(s, a) goes into the lazy E and F.
         if memory.last_elapsed is not None:
-            memory.decay_product *= self.gamma**memory.last_elapsed * self.config.lam
+            memory.decay_product *= self.gamma**memory.last_elapsed * self._lam
             if memory.decay_product < _RENORMALISE_BELOW:
                 self._fold_trace(agent, memory, keep_trace=True)
-        action, rows, block = decision.action, decision.rows, decision.block
+        action, cells = decision.action, decision.cells
+        workspace = self._workspaces[agent]
         if decision.version == self._version:
             # Only this agent's D moved since the decision: Q(s, a) = W + D E - F, with the newer D.
             q_sa = q[action] + (memory.delta_sum - decision.delta_sum) * decision.trace[action]
         else:
-            block = self.table[rows]
-            q_sa = self._q((block.ravel() @ self._kernel).tolist())[action]
+            self._cell_table.take(cells, axis=0, out=workspace.cells, mode="clip")
+            q_sa = self._q((workspace.flat @ self._kernel).tolist())[action]
         column = self._agent_column[agent]
         inverse = 1.0 / memory.decay_product
-        change = self._update_template.copy()
-        change[:, THETA] = [scale * w * (v - value) for w, v in zip(weights, q, strict=True)]  # delta gamma^t pi f_w
+        change = workspace.change
+        workspace.change_theta[:] = [
+            scale * w * (v - value) for w, v in zip(weights, q, strict=True)
+        ]  # delta gamma^t pi f_w
         change[action, column] = inverse
         change[action, column + 1] = memory.delta_sum * inverse
-        block += self._incidence @ change  # theta, the update counts, E and F
-        average = block[:, AVG]
-        average += (block[:, THETA] - average) / block[:, COUNT]  # the per-weight running mean of theta
-        self.table[rows] = block
+        np.matmul(self._augmented, workspace.stack, out=self._updated)  # theta, the update counts, E and F
+        change[action, column] = change[action, column + 1] = 0.0
+        average = self._updated_average
+        average += (self._updated_theta - average) / self._updated_count  # the per-weight running mean of theta
+        self._cell_table[cells] = self._updated_cells
         self._version += 1
         if memory.touched is None:
             memory.touched = []
-        memory.touched.append(rows)  # a superset of phi's rows: folding the others adds zero
+        memory.touched.append(cells)  # a superset of phi's rows: folding the others adds zero
         return q_sa
 
     def _fold_trace(self, agent: str, memory: _Memory, keep_trace: bool) -> None:
-        """W += D E - F on the touched rows; keep e = C E as the new E (C = 1) or clear the trace."""
+        """W += D E - F on the touched cells; keep e = C E as the new E (C = 1) or clear the trace."""
         if not memory.touched:
             return
         column = self._agent_column[agent]
-        # Whole rows, gathered and written back at once: a row listed twice gets the same values twice.
-        rows = np.concatenate(memory.touched)
-        block = self.table[rows]
-        trace = block[:, column]
-        block[:, W] += memory.delta_sum * trace - block[:, column + 1]
-        block[:, column + 1] = 0.0
-        trace *= memory.decay_product if keep_trace else 0.0
-        self.table[rows] = block
+        # Whole cells, gathered and written back at once: a cell listed twice gets the same values twice.
+        # One cells array per update: consecutive decisions share most cells, so drop each tiling's
+        # repeats of the previous update's cell (a cell listed twice would get the same values twice).
+        stacked = np.array(memory.touched)
+        fresh = np.ones(stacked.shape, dtype=bool)
+        np.not_equal(stacked[1:], stacked[:-1], out=fresh[1:])
+        cells = stacked[fresh]
+        # One product mixes the columns: W + D E - F into W, C E (or 0) into E, 0 into F.
+        mix = self._fold_mix[agent]
+        mix[column, W] = memory.delta_sum
+        mix[column, column] = memory.decay_product if keep_trace else 0.0
+        self._cell_table[cells] = self._cell_table[cells] @ mix
         self._version += 1
-        memory.touched = [np.unique(rows)] if keep_trace else None
+        if not keep_trace:  # (a kept trace keeps its cells: a superset, folding the others adds zero)
+            memory.touched = None
         self._set_delta_sum(agent, memory, 0.0)
         memory.decay_product = 1.0
 
@@ -406,7 +475,7 @@ class GraWoLF(Learner):
             saved = None
             if d is not None:
                 saved = {
-                    "rows": d.rows,
+                    "cells": d.cells,
                     "action": d.action,
                     "weights": list(d.weights),
                     "avg_prefs": list(d.avg_prefs),
@@ -420,7 +489,7 @@ class GraWoLF(Learner):
                 "decay_product": m.decay_product,
                 "delta_sum": m.delta_sum,
                 "last_elapsed": m.last_elapsed,
-                "touched": None if m.touched is None else np.concatenate(m.touched),
+                "touched": None if m.touched is None else np.array(m.touched),  # (updates, tilings)
             }
         return {
             "features": self.features.describe(),
@@ -429,6 +498,7 @@ class GraWoLF(Learner):
             "rows": rows,
             "values": self.table[rows],
             "rng": generator_state(self.rng),
+            "uniforms": list(self._uniforms),
             "trials": self.trials,
             "updates": self.updates,
             "win_rate_updates": self.win_rate_updates,
@@ -448,6 +518,7 @@ class GraWoLF(Learner):
         self.table[:] = 0.0
         self.table[np.asarray(state["rows"], dtype=np.intp)] = state["values"]
         restore_generator(self.rng, state["rng"])
+        self._uniforms = [float(u) for u in state.get("uniforms", [])]
         self.trials = int(state["trials"])
         self.updates = int(state["updates"])
         self.win_rate_updates = int(state["win_rate_updates"])
@@ -458,27 +529,27 @@ class GraWoLF(Learner):
             memory = _Memory()
             d = m["decision"]
             if d is not None:
-                if "avg_prefs" not in d:
+                if "avg_prefs" not in d or "cells" not in d:
                     raise ValueError(
                         f"learner {self.name!r}: the saved decision of {agent!r} is from an older GraWoLF "
                         f"(fields {sorted(d)}); retrain, or resume with the version that wrote it"
                     )
-                rows = np.asarray(d["rows"])
+                cells = np.asarray(d["cells"], dtype=np.intp)
                 memory.decision = _Decision(
-                    rows,
-                    rows.tobytes(),
+                    cells,
+                    cells.tobytes(),
                     int(d["action"]),
                     [float(x) for x in d["weights"]],
                     [float(x) for x in d["avg_prefs"]],
                     [float(x) for x in d["q"]],
                     float(d["time"]),
-                )  # no block: gathered again from the restored table
+                )  # version -1: gathered again from the restored table
             memory.pending_reward = float(m["pending_reward"])
             memory.pending_elapsed = float(m["pending_elapsed"])
             memory.decay_product = float(m["decay_product"])
             memory.delta_sum = float(m["delta_sum"])
             memory.last_elapsed = None if m["last_elapsed"] is None else float(m["last_elapsed"])
-            memory.touched = None if m["touched"] is None else [np.asarray(m["touched"])]
+            memory.touched = None if m["touched"] is None else list(np.asarray(m["touched"], dtype=np.intp))
             target = self.agents[saved_agents.index(agent)] if agent in saved_agents else agent
             self._memory[target] = memory
             self._set_delta_sum(target, memory, memory.delta_sum)
@@ -494,17 +565,6 @@ def is_winning(pi: np.ndarray, avg_pi: np.ndarray, q: np.ndarray) -> bool:
 def _softmax(prefs: np.ndarray) -> np.ndarray:
     z = np.exp(prefs - prefs.max())
     return z / z.sum()
-
-
-def _sample(weights: list[float], threshold: float) -> int:
-    """The first action whose cumulative weight exceeds ``threshold`` (uniform in [0, sum(weights)))."""
-    cumulative = 0.0
-    last = len(weights) - 1
-    for action in range(last):
-        cumulative += weights[action]
-        if threshold < cumulative:
-            return action
-    return last
 
 
 def _make_features(spec: LearnerSpec, config: Config, num_actions: int) -> TileCoder | OneHot:

@@ -1,13 +1,16 @@
 """Feature maps for linear learners over (observation, action): tile coding (CMAC) and one-hot.
 
-Both give, for one observation, the indices of the active features of *every* action in one vectorised
-call, in a factored form the learner exploits::
+Both give, for one observation, the active features of *every* action in one vectorised call, in a
+factored form the learner exploits. The table has ``num_cells`` cells of ``slots`` rows each (row
+``cell * slots + slot``); an observation activates one cell per tiling, and action ``a``'s feature in
+tiling ``t`` is that cell's row of slot ``slot[t, a]``::
 
-    rows = features.rows(obs)   # (slots * num_tilings,) distinct table rows, slot-major
-    phi(obs, a) = the rows rows[features.slot[t, a] * num_tilings + t] for t in range(num_tilings)
+    cells = features.cells(obs)   # (num_tilings,) the active cell of every tiling
+    phi(obs, a) = the rows cells[t] * slots + slot[t, a] for t in range(num_tilings)
 
-Two observations have the same features exactly when their ``rows`` are equal, so the rows also serve
-as the state's key (GraWoLF's decision rule compares them).
+so ``table.reshape(num_cells, slots, -1)[cells]`` gathers every action's rows at once. Two observations
+have the same features exactly when their ``cells`` are equal, so the cells also serve as the state's
+key (GraWoLF's decision rule compares them).
 
 **Tile coding.** ``num_tilings`` grids over the observation, each cell ``widths[d]`` wide in dimension
 ``d`` (metres or metres per second: scaling is the caller's job, like Sutton's ``tiles3``), plus one more
@@ -19,13 +22,13 @@ actions in some tilings: neighbouring actions share most tiles, the two extreme 
 width apart) share none, and each tiling splits the actions into two groups, so every tiling has exactly
 two action slots.
 
-A cell (its integer coordinates) is hashed into its tiling's block of the table by multiply-shift hashing
+A cell (its integer coordinates) is hashed into its tiling's part of the table by multiply-shift hashing
 with odd 64-bit multipliers drawn once from a fixed seed: deterministic, the same in every process and on every machine,
 independent of visit order (unlike ``tiles3``'s hash table), so a saved learner needs only the
 constructor arguments, which it saves with its weights.
 
-**One-hot.** For a ``Discrete`` observation: one "tiling", one slot per action, row ``obs * n + a``: the
-tabular case, for matrix games and other small games.
+**One-hot.** For a ``Discrete`` observation: one "tiling", one cell per observation, one slot per
+action, row ``obs * n + a``: the tabular case, for matrix games and other small games.
 """
 
 from __future__ import annotations
@@ -50,12 +53,11 @@ class TileCoder:
         num_tilings: number of offset tilings (16 in the paper).
         table_size: rows of the hashed table at most (at least ``2 * num_tilings``).
 
-    The table is laid out as ``[slot][tiling][cell]``: each tiling owns ``P`` rows per action slot
-    (``P`` the largest power of two with ``2 * num_tilings * P <= table_size``), and a cell's two action
-    tiles are rows ``t * P + h`` and ``(num_tilings + t) * P + h``. So the ``2 * num_tilings`` rows of one
-    observation are always distinct (updates never need unbuffered ``np.add.at`` adds), and each tiling
-    hashes with its own random odd multipliers (multiply-shift), so that collisions in one tiling are
-    independent of those in the others.
+    Each tiling owns ``P`` cells (``P`` the largest power of two with ``2 * num_tilings * P <= table_size``),
+    cells ``t * P .. t * P + P - 1``, and each cell holds its two action slots as adjacent rows. So the
+    ``2 * num_tilings`` rows of one observation are always distinct (updates never need unbuffered
+    ``np.add.at`` adds), and each tiling hashes with its own random odd multipliers (multiply-shift), so
+    that collisions in one tiling are independent of those in the others.
     """
 
     def __init__(self, widths: Sequence[float], num_actions: int, num_tilings: int = 16, table_size: int = 2**16):
@@ -84,30 +86,38 @@ class TileCoder:
         #: slot[t, a]: which of tiling t's two action tiles action a falls in.
         self.slot = (action_tile - action_tile[:, :1]).astype(np.intp)
         self.slots = 2
-        pairs_log2 = int(table_size // (2 * num_tilings)).bit_length() - 1
-        cells = 1 << pairs_log2  # rows per tiling and slot
-        self.table_size = 2 * num_tilings * cells
+        cells_log2 = int(table_size // (2 * num_tilings)).bit_length() - 1
+        cells = 1 << cells_log2  # cells per tiling
+        self.num_cells = num_tilings * cells
+        self.table_size = self.slots * self.num_cells
         seed = np.random.SeedSequence([_HASH_SEED, num_tilings, dims])
         draws = np.random.default_rng(seed).integers(0, 2**64, (num_tilings, dims), dtype=np.uint64, endpoint=False)
-        self._multipliers = draws | np.uint64(1)  # odd, per tiling and dimension
-        self._shift = np.uint64(64 - pairs_log2)
-        # Row of (slot, tiling, cell h): (slot * num_tilings + t) * cells + h.
-        self._row_base = (np.arange(2 * num_tilings, dtype=np.uint64) * np.uint64(cells)).reshape(2, num_tilings)
+        # Odd multipliers per tiling and dimension, as int64: the products wrap modulo 2**64 exactly as
+        # unsigned ones would, and the cells come out as intp, which numpy indexes with fastest.
+        self._multipliers = (draws | np.uint64(1)).view(np.int64)
+        self._shift = 64 - cells_log2
+        # The arithmetic shift leaves the hash's top bits as a signed number in [-P/2, P/2); adding P/2
+        # maps it onto the tiling's cells.
+        self._cell_base = np.arange(num_tilings, dtype=np.int64) * cells + cells // 2
+        self._coordinates = np.empty((num_tilings, dims), dtype=np.int64)  # scratch for cells()
 
-    def rows(self, obs: Any) -> np.ndarray:
-        """The observation's ``2 * num_tilings`` distinct rows, slot-major: position ``slot * num_tilings + t``.
+    def cells(self, obs: Any) -> np.ndarray:
+        """The active cell of every tiling, ``(num_tilings,)`` indices into the table's cells.
 
-        Both slots of a tiling hash the same cell. A handful of numpy calls: this runs at every step of every
-        agent.
+        Five numpy calls: this runs at every step of every agent. (The float coordinates are truncated
+        to integers as the sum is written: they are positive, so that is the floor.)
         """
-        coordinates = (obs * self._inverse_widths + self._offsets).astype(np.uint64)
         if self._shift == 64:  # one cell per tiling: every observation shares it
-            return self._row_base.ravel().copy()
-        return ((np.vecdot(coordinates, self._multipliers) >> self._shift) + self._row_base).ravel()
+            return self._cell_base.copy()
+        np.add(obs * self._inverse_widths, self._offsets, out=self._coordinates, casting="unsafe")
+        cells = np.vecdot(self._coordinates, self._multipliers)
+        cells >>= self._shift
+        cells += self._cell_base
+        return cells
 
     def action_indices(self, obs: Any, action: int) -> np.ndarray:
-        """The active rows of ``phi(obs, action)``, one per tiling (for tests and inspection)."""
-        return self.rows(obs)[self.slot[:, action] * self.num_tilings + np.arange(self.num_tilings)]
+        """The table rows of ``phi(obs, action)``, one per tiling (for tests and inspection)."""
+        return self.cells(obs) * self.slots + self.slot[:, action]
 
     def describe(self) -> dict[str, Any]:
         """Everything that determines the features (saved with a learner's weights)."""
@@ -117,7 +127,7 @@ class TileCoder:
             "num_actions": self.num_actions,
             "num_tilings": self.num_tilings,
             "table_size": self.table_size,
-            "hash": "multiply-shift-v3",
+            "hash": "multiply-shift-v4",
         }
 
 
@@ -133,18 +143,19 @@ class OneHot:
         self.num_actions = num_actions
         self.num_tilings = 1
         self.slots = num_actions
+        self.num_cells = num_observations
         self.table_size = num_observations * num_actions
         self.slot = np.arange(num_actions, dtype=np.intp)[None, :]
 
-    def rows(self, obs: Any) -> np.ndarray:
-        """Rows ``obs * n + a``; position ``a`` (= slot * 1 + tiling 0)."""
+    def cells(self, obs: Any) -> np.ndarray:
+        """``[obs]``: the observation is its own cell, whose rows are ``obs * n + a``."""
         value = int(obs)
         if not 0 <= value < self.num_observations:
             raise ValueError(f"observation {obs!r} outside Discrete({self.num_observations})")
-        return value * self.num_actions + np.arange(self.num_actions, dtype=np.int64)
+        return np.array([value], dtype=np.intp)
 
     def action_indices(self, obs: Any, action: int) -> np.ndarray:
-        return self.rows(obs)[[action]]
+        return self.cells(obs) * self.slots + action
 
     def describe(self) -> dict[str, Any]:
         return {"kind": "onehot", "num_observations": self.num_observations, "num_actions": self.num_actions}

@@ -197,8 +197,7 @@ def test_cached_blocks_give_the_same_learning_as_gathering_every_time(monkeypatc
             update = GraWoLF._update
 
             def stale_update(self, agent, memory, decision):
-                decision.block = self.table[decision.rows]  # the rows as they are now ...
-                decision.version = -1  # ... and every decision marked stale: Q(s, a) from them too
+                decision.version = -1  # every decision marked stale: its block and Q(s, a) gathered again
                 return update(self, agent, memory, decision)
 
             monkeypatch.setattr(GraWoLF, "_update", stale_update)

@@ -59,15 +59,19 @@ def test_every_gap_between_neighbouring_actions_holds_a_tile_boundary(coder):
 def test_rows_of_one_observation_are_distinct_and_in_the_table(coder):
     rng = np.random.default_rng(0)
     for obs in rng.uniform(-3, 3, (200, 7)):
-        rows = coder.rows(obs)
+        cells = coder.cells(obs)
+        assert cells.shape == (16,) and cells.dtype == np.intp
+        # Tiling t's cell lies in its own part of the table, so the 16 cells (32 rows) are distinct.
+        assert np.array_equal(cells // (coder.num_cells // 16), np.arange(16))
+        rows = np.concatenate([coder.action_indices(obs, a) for a in range(7)])
         assert len(set(rows.tolist())) == 32
         assert rows.min() >= 0 and rows.max() < coder.table_size
 
 
-def test_rows_change_exactly_when_an_observation_crosses_a_tile_boundary(coder):
-    """The rows are the decision rule's key: equal exactly when every tiling's cell is the same."""
+def test_cells_change_exactly_when_an_observation_crosses_a_tile_boundary(coder):
+    """The cells are the decision rule's key: equal exactly when every tiling's cell is the same."""
     obs = np.array([1.0, 0.0, 0.2, 0.4, 0.0, 0.0, 0.1])
-    assert np.array_equal(coder.rows(obs.copy()), coder.rows(obs))
+    assert np.array_equal(coder.cells(obs.copy()), coder.cells(obs))
     width = WIDTHS[0]
     offsets = np.arange(16) / 16  # dimension 0's displacement: t * 1 / 16 of a width
     rng = np.random.default_rng(1)
@@ -77,18 +81,18 @@ def test_rows_change_exactly_when_an_observation_crosses_a_tile_boundary(coder):
         here, there = obs.copy(), obs.copy()
         here[0], there[0] = x, x + step
         same_cells = np.array_equal(np.floor(x / width + offsets), np.floor((x + step) / width + offsets))
-        assert np.array_equal(coder.rows(here), coder.rows(there)) == same_cells
+        assert np.array_equal(coder.cells(here), coder.cells(there)) == same_cells
         changed += not same_cells
     assert 0 < changed < 300
 
 
 def test_indices_are_stable_across_processes(coder):
     points = [[1.2, 0.3, -0.4, 0.5, 0.1, 0.2, -0.3], [0.26, -2.0, 2.0, -2.9, 2.9, 0.0, 1.5]]
-    here = [coder.rows(np.asarray(p)).tolist() for p in points]
+    here = [coder.cells(np.asarray(p)).tolist() for p in points]
     script = (
         "import json, sys, numpy as np; from agents.tile_coding import TileCoder; "
         f"c = TileCoder({WIDTHS}, 7, 16, 2**16); "
-        f"print(json.dumps([c.rows(np.asarray(p)).tolist() for p in {points}]))"
+        f"print(json.dumps([c.cells(np.asarray(p)).tolist() for p in {points}]))"
     )
     for hash_seed in ("0", "12345"):
         out = subprocess.run(
@@ -112,7 +116,7 @@ def test_bad_arguments_are_refused():
 
 def test_one_hot_is_the_tabular_case():
     features = OneHot(3, 2)
-    assert features.rows(2).tolist() == [4, 5]
+    assert features.cells(2).tolist() == [2]  # the rows 4, 5 of (2, a)
     assert features.action_indices(1, 1).tolist() == [3]
     with pytest.raises(ValueError, match="outside Discrete"):
-        features.rows(3)
+        features.cells(3)
