@@ -107,6 +107,32 @@ class Controller:
 class _Slot:
     """The open transition of one acting id; members are the env agents it covers."""
 
+    # Slots: the env loop reads and writes these several times per agent and step.
+    __slots__ = (
+        "_split",
+        "action",
+        "clock",
+        "controller",
+        "done",
+        "elapsed",
+        "env_actions",
+        "explore",
+        "first_obs",
+        "gamma",
+        "id",
+        "joint",
+        "last_obs",
+        "learner",
+        "learns",
+        "members",
+        "obs",
+        "open",
+        "reward",
+        "seconds",
+        "start",
+        "team_reward",
+    )  # fmt: skip
+
     def __init__(self, controller: Controller, actor_id: str, members: tuple[str, ...], env: Any) -> None:
         self.controller = controller
         self.learner = controller.learner
@@ -361,10 +387,8 @@ class Runner:
                 done = terminated or truncated
                 if done or now_ready:
                     if slot.learns:
-                        if slot.joint:
-                            next_obs = slot.view(obs)
-                        else:  # an agent that left the env without terminating keeps its last observation
-                            next_obs = obs.get(slot.id, slot.obs)
+                        # (an agent that left the env without terminating keeps its last observation)
+                        next_obs = slot.view(obs) if slot.joint else obs.get(slot.id, slot.obs)
                         transition = Transition(
                             slot.id,
                             slot.obs,

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pettingzoo
@@ -89,6 +91,29 @@ def test_reset_forgets_previous_episodes():
             trace.append(obs[ATTACKER].copy())
         traces.append(np.array(trace))
     np.testing.assert_array_equal(traces[0], traces[1])
+
+
+def test_envs_freed_in_any_order_release_their_spaces_safely():
+    """Each reset moves the bodies into a new C space (pymunk_fast.move_to_new_space); freeing envs, their
+    spaces and pymunk's bodies must not touch freed memory, in whatever order the collector goes."""
+    script = (
+        "import gc\n"
+        "from marl_envs import reach_circle_v0\n"
+        "envs = []\n"
+        "for i in range(60):\n"
+        "    env = reach_circle_v0.parallel_env()\n"
+        "    for seed in range(3):\n"
+        "        env.reset(seed=seed)\n"
+        "        while env.agents:\n"
+        "            env.step({'attacker': 3, 'defender': 3})\n"
+        "    envs.append(env)\n"
+        "    if i % 2:\n"
+        "        del envs[0]\n"
+        "        gc.collect()\n"
+        "print('done')\n"  # the remaining envs are freed at interpreter exit
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "done", out.stderr[-2000:]
 
 
 # -- actions ------------------------------------------------------------------------------------------

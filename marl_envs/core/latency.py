@@ -21,13 +21,12 @@ class DelayLine(Generic[T]):
             raise ValueError(f"delay must be a non-negative number of frames, got {delay!r}")
         self.delay = delay
         self._values: deque[T] = deque(maxlen=delay + 1)
+        #: push(value): remember ``value`` (the deque's own append, so a hot loop calls C directly).
+        self.push = self._values.append
 
     def reset(self, value: T) -> None:
         self._values.clear()
         self._values.extend([value] * (self.delay + 1))
-
-    def push(self, value: T) -> None:
-        self._values.append(value)
 
     @property
     def delayed(self) -> T:
