@@ -215,16 +215,9 @@ def test_rotated_observation_puts_the_attacker_on_the_x_axis():
         for agent in ro:
             ax, ay, avx, avy, dx, dy, dvx, dvy = wo[agent].astype(np.float64)
             d = math.hypot(ax, ay)
-            c, s = ax / d, ay / d
-            expected = [
-                d,
-                c * avx + s * avy,
-                c * avy - s * avx,
-                c * dx + s * dy,
-                c * dy - s * dx,
-                c * dvx + s * dvy,
-                c * dvy - s * dvx,
-            ]
+            turn = np.array([[ax, ay], [-ay, ax]]) / d  # rotates the attacker's direction onto +x
+            vectors = np.array([[avx, avy], [dx, dy], [dvx, dvy]])
+            expected = [d, *(vectors @ turn.T).ravel()]
             np.testing.assert_allclose(ro[agent], expected, atol=1e-5)
             # Distances are preserved by the rotation.
             assert math.hypot(ro[agent][3], ro[agent][4]) == pytest.approx(math.hypot(dx, dy), abs=1e-5)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from math import sqrt
 
 
 class HolonomicNavigator:
@@ -78,8 +77,8 @@ class HolonomicNavigator:
     ) -> tuple[float, float]:
         """:meth:`command` with exactly one obstacle at ``(ox, oy)``: the hot path of 1v1 tasks.
 
-        Same result as ``command(..., obstacles=[(ox, oy)])``; the blocking test and the acceleration
-        limit are inlined because this runs twice per physics step.
+        Same result as ``command(..., obstacles=[(ox, oy)])``; the blocking test is inlined because this
+        runs twice per physics step.
         """
         dx, dy = tx - px, ty - py
         hx, hy = dx, dy
@@ -92,22 +91,7 @@ class HolonomicNavigator:
             cx, cy = px + s * dx - ox, py + s * dy - oy
             if cx * cx + cy * cy < r2:
                 hx, hy = _tangent(ox - px, oy - py, dx, dy, r)
-        # _accelerate, inlined.
-        norm = sqrt(hx * hx + hy * hy)
-        if norm > 1e-12:
-            speed = sqrt(2.0 * self.max_accel * sqrt((tx - px) ** 2 + (ty - py) ** 2))
-            if speed > self.max_speed:
-                speed = self.max_speed
-            gain = speed / norm
-            dvx, dvy = hx * gain - vx, hy * gain - vy
-        else:
-            dvx, dvy = -vx, -vy
-        change2 = dvx * dvx + dvy * dvy
-        limit = self.max_accel * dt
-        if change2 > limit * limit:
-            scale = limit / sqrt(change2)
-            dvx, dvy = dvx * scale, dvy * scale
-        return vx + dvx, vy + dvy
+        return self._accelerate(px, py, vx, vy, tx, ty, hx, hy, dt)
 
     def _accelerate(
         self, px: float, py: float, vx: float, vy: float, tx: float, ty: float, hx: float, hy: float, dt: float

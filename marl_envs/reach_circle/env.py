@@ -418,19 +418,8 @@ class ReachCircleEnv(ParallelEnv):
                 set_v(attacker, (avx, avy))
                 set_v(defender, (dvx, dvy))
         # Back inside the field (less the radius), stopping the velocity into the wall.
-        arena = self._arena
-        x, y = arena.clamp(ax, ay)
-        if x != ax or y != ay:
-            avx, avy = (0.0 if x != ax else avx), (0.0 if y != ay else avy)
-            ax, ay = x, y
-            set_p(attacker, (ax, ay))
-            set_v(attacker, (avx, avy))
-        x, y = arena.clamp(dx, dy)
-        if x != dx or y != dy:
-            dvx, dvy = (0.0 if x != dx else dvx), (0.0 if y != dy else dvy)
-            dx, dy = x, y
-            set_p(defender, (dx, dy))
-            set_v(defender, (dvx, dvy))
+        ax, ay, avx, avy = _confined(attacker, self._arena, ax, ay, avx, avy)
+        dx, dy, dvx, dvy = _confined(defender, self._arena, dx, dy, dvx, dvy)
         # Contacts can hand a robot a little of its opponent's momentum; the motors cannot exceed vmax.
         vmax = self.max_speed
         speed2 = avx * avx + avy * avy
@@ -529,6 +518,18 @@ def _rotated(view: WorldFrame) -> tuple[float, ...]:
         c * dvx + s * dvy,
         c * dvy - s * dvx,
     )
+
+
+def _confined(body: Any, arena: Field, x: float, y: float, vx: float, vy: float) -> tuple[float, float, float, float]:
+    """A robot's state moved back into ``arena``, the velocity into the wall stopped (written to pymunk
+    through the raw ``body`` handle only if it changed)."""
+    cx, cy = arena.clamp(x, y)
+    if cx == x and cy == y:
+        return x, y, vx, vy
+    vx, vy = (0.0 if cx != x else vx), (0.0 if cy != y else vy)
+    pymunk_fast.set_position(body, (cx, cy))
+    pymunk_fast.set_velocity(body, (vx, vy))
+    return cx, cy, vx, vy
 
 
 def _check_count(name: str, value: Any) -> int:
