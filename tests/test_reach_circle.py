@@ -93,6 +93,35 @@ def test_reset_forgets_previous_episodes():
     np.testing.assert_array_equal(traces[0], traces[1])
 
 
+def test_an_episode_that_ends_in_contact_leaves_nothing_to_the_next():
+    """Chipmunk's solver leaves a bias velocity on bodies in contact; reset must clear it.
+
+    Both robots heading for the centre keep the defender pressed against the attacker until the time
+    limit, so the episode ends in contact. (Before reset cleared the bias, the next episode's first
+    physics step moved the robots by it, and the episode then diverged from a fresh env's.)
+    """
+
+    def trace(env):
+        rng = np.random.default_rng(9)
+        obs, _ = env.reset(seed=42)
+        out = [obs[ATTACKER].copy()]
+        while env.agents:
+            obs, *_ = env.step(random_actions(env, rng))
+            out.append(obs[ATTACKER].copy())
+        return np.array(out)
+
+    reference = trace(reach_circle_v0.parallel_env())
+    for history_seed in range(3):
+        used = reach_circle_v0.parallel_env()
+        used.reset(seed=1000 + history_seed)
+        steps = 0
+        while used.agents:
+            used.step({ATTACKER: 3, DEFENDER: 3})  # both at the centre point
+            steps += 1
+        assert steps == used.max_cycles  # the time limit: the robots were still pushing
+        np.testing.assert_array_equal(trace(used), reference)
+
+
 def test_envs_freed_in_any_order_release_their_spaces_safely():
     """Each reset moves the bodies into a new C space (pymunk_fast.move_to_new_space); freeing envs, their
     spaces and pymunk's bodies must not touch freed memory, in whatever order the collector goes."""

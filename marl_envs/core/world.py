@@ -88,7 +88,7 @@ class World:
             self.step = space_stepper(space)
             self.handle = pymunk_fast.raw_space(space)
         for robot in self.robots:
-            robot.body.velocity = (0.0, 0.0)
+            robot.stop()
 
 
 def space_stepper(space: pymunk.Space):
@@ -137,10 +137,22 @@ class DiscRobot:
 
     def place(self, x: float, y: float, angle: float | None = None) -> None:
         """Put the robot at ``(x, y)`` at rest (and turn it to ``angle`` if given)."""
+        self.stop()
         self.body.position = (x, y)
-        self.body.velocity = (0.0, 0.0)
         if angle is not None:
             self.body.angle = angle
+
+    def stop(self) -> None:
+        """Bring the robot to rest: no velocity, and no leftover contact correction.
+
+        Chipmunk's solver leaves a bias velocity on a body after a contact, which the next step's
+        position update adds and then clears. A robot stopped in contact at the end of an episode would
+        carry it into the next episode's first step (so the episode would depend on the one before);
+        a position update over zero time clears it and moves nothing.
+        """
+        self.body.velocity = (0.0, 0.0)
+        self.body.angular_velocity = 0.0
+        pymunk.Body.update_position(self.body, 0.0)
 
     @property
     def position(self) -> tuple[float, float]:
