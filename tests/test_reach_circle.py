@@ -81,16 +81,18 @@ def test_reset_forgets_previous_episodes():
     fresh = reach_circle_v0.parallel_env()
     used = reach_circle_v0.parallel_env()
     list(play(used, np.random.default_rng(5), 500))
-    traces = []
-    for env in (fresh, used):
-        rng = np.random.default_rng(9)
-        obs, _ = env.reset(seed=42)
-        trace = [obs[ATTACKER].copy()]
-        while env.agents:
-            obs, *_ = env.step(random_actions(env, rng))
-            trace.append(obs[ATTACKER].copy())
-        traces.append(np.array(trace))
-    np.testing.assert_array_equal(traces[0], traces[1])
+    np.testing.assert_array_equal(seeded_trace(fresh), seeded_trace(used))
+
+
+def seeded_trace(env) -> np.ndarray:
+    """The attacker's observations over one episode from ``reset(seed=42)`` with seeded random actions."""
+    rng = np.random.default_rng(9)
+    obs, _ = env.reset(seed=42)
+    trace = [obs[ATTACKER].copy()]
+    while env.agents:
+        obs, *_ = env.step(random_actions(env, rng))
+        trace.append(obs[ATTACKER].copy())
+    return np.array(trace)
 
 
 def test_an_episode_that_ends_in_contact_leaves_nothing_to_the_next():
@@ -100,17 +102,7 @@ def test_an_episode_that_ends_in_contact_leaves_nothing_to_the_next():
     limit, so the episode ends in contact. (Before reset cleared the bias, the next episode's first
     physics step moved the robots by it, and the episode then diverged from a fresh env's.)
     """
-
-    def trace(env):
-        rng = np.random.default_rng(9)
-        obs, _ = env.reset(seed=42)
-        out = [obs[ATTACKER].copy()]
-        while env.agents:
-            obs, *_ = env.step(random_actions(env, rng))
-            out.append(obs[ATTACKER].copy())
-        return np.array(out)
-
-    reference = trace(reach_circle_v0.parallel_env())
+    reference = seeded_trace(reach_circle_v0.parallel_env())
     for history_seed in range(3):
         used = reach_circle_v0.parallel_env()
         used.reset(seed=1000 + history_seed)
@@ -119,7 +111,7 @@ def test_an_episode_that_ends_in_contact_leaves_nothing_to_the_next():
             used.step({ATTACKER: 3, DEFENDER: 3})  # both at the centre point
             steps += 1
         assert steps == used.max_cycles  # the time limit: the robots were still pushing
-        np.testing.assert_array_equal(trace(used), reference)
+        np.testing.assert_array_equal(seeded_trace(used), reference)
 
 
 def test_envs_freed_in_any_order_release_their_spaces_safely():
