@@ -433,8 +433,8 @@ class GraWoLF(Learner):
             return
         column = self._agent_column[agent]
         # Whole cells, gathered and written back at once: a cell listed twice gets the same values twice.
-        # One cells array per update: consecutive decisions share most cells, so drop each tiling's
-        # repeats of the previous update's cell (a cell listed twice would get the same values twice).
+        # There is one cells array per update, and consecutive decisions share most cells, so each
+        # tiling's repeats of the previous update's cell are dropped first.
         stacked = np.array(memory.touched)
         fresh = np.ones(stacked.shape, dtype=bool)
         np.not_equal(stacked[1:], stacked[:-1], out=fresh[1:])
