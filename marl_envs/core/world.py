@@ -164,25 +164,6 @@ class DiscRobot:
         v = self.body.velocity
         return v.x, v.y
 
-    def state_reader(self):
-        """A function returning ``(x, y, vx, vy)`` through :mod:`~marl_envs.core.pymunk_fast` (hot loops)."""
-        handle, get_p, get_v = pymunk_fast.raw_body(self.body), pymunk_fast.get_position, pymunk_fast.get_velocity
-
-        def read() -> tuple[float, float, float, float]:
-            p, v = get_p(handle), get_v(handle)
-            return p.x, p.y, v.x, v.y
-
-        return read
-
-    def velocity_writer(self):
-        """A function ``write(vx, vy)`` setting the body's velocity through :mod:`~marl_envs.core.pymunk_fast`."""
-        handle, set_v = pymunk_fast.raw_body(self.body), pymunk_fast.set_velocity
-
-        def write(vx: float, vy: float) -> None:
-            set_v(handle, (vx, vy))
-
-        return write
-
 
 def separate_discs(a: pymunk.Body, b: pymunk.Body, min_distance: float) -> bool:
     """Push two bodies apart so their centres are ``min_distance`` apart; True if they overlapped.
