@@ -66,7 +66,7 @@ from marl_envs import free_kick_v0
 # The free-kick peers' shared validation seed, summary and table, and the results writer.
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import free_kick_peers as peers
-from _results import write_results
+from _results import results_header, write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -334,10 +334,9 @@ def main(argv: list[str] | None = None) -> int:
         raise ValueError(f"--episodes={args.episodes}: expected a positive episode budget")
     out = args.out or RESULTS / ("benchmarl_free_kick_quick" if args.quick else "benchmarl_free_kick")
     results: dict[str, Any] = {
-        "command": " ".join(["python", *(sys.argv if argv is None else ["benchmarks/benchmarl_free_kick.py", *argv])]),
-        "seeds": args.seeds,
-        "episodes": args.episodes,
-        "validation_episodes": args.validation_episodes,
+        **results_header(
+            "benchmarks/benchmarl_free_kick.py", argv, args.seeds, args.episodes, args.validation_episodes
+        ),
         "learners": {},
     }
     with tempfile.TemporaryDirectory(prefix="benchmarl_free_kick_") as tmp:

@@ -41,7 +41,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # for _results
 
-from _results import write_results
+from _results import results_header, write_results
 
 import marl_envs  # noqa: F401  (registers FreeKickJAL-v0)
 from agents.config import load_run_config
@@ -419,10 +419,7 @@ def main(argv: list[str] | None = None) -> int:
     args.validation_episodes = args.validation_episodes or (20 if args.quick else 50)
     out = args.out or RESULTS / ("free_kick_peers_quick" if args.quick else "free_kick_peers")
     results: dict[str, Any] = {
-        "command": " ".join(["python", *(sys.argv if argv is None else ["benchmarks/free_kick_peers.py", *argv])]),
-        "seeds": args.seeds,
-        "episodes": args.episodes,
-        "validation_episodes": args.validation_episodes,
+        **results_header("benchmarks/free_kick_peers.py", argv, args.seeds, args.episodes, args.validation_episodes),
         "views": {},
     }
     with tempfile.TemporaryDirectory(prefix="free_kick_peers_") as tmp:
