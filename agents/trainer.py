@@ -337,19 +337,14 @@ class Runner:
             live = env.agents
             actions = {}
             for slot in active:
+                if not slot.open:  # a slot's transition closes exactly when it is ready again
+                    view = slot.view(obs)
+                    slot.decide(view, slot.learner.act(slot.id, view, slot.explore))
                 if slot.joint:
-                    if not slot.open:  # a slot's transition closes exactly when it is ready again
-                        view = slot.view(obs)
-                        slot.decide(view, slot.learner.act(slot.id, view, slot.explore))
                     for member, action in slot.env_actions.items():
                         if member in live:
                             actions[member] = action
                 else:
-                    if not slot.open:  # slot.view and slot.decide, inlined for the plain slot
-                        view = obs[slot.id]
-                        slot.obs, slot.action = view, slot.learner.act(slot.id, view, slot.explore)
-                        slot.reward, slot.elapsed, slot.start = 0.0, 0.0, slot.clock
-                        slot.open = True
                     actions[slot.id] = slot.action
             obs, rewards, terminations, truncations, infos = env.step(actions)
             steps += 1
@@ -364,22 +359,19 @@ class Runner:
                         terminations.get(m, True) or truncations.get(m, True) for m in members
                     )
                     now_ready = any(infos[m].get("ready", True) for m in members if m in infos)
-                    dt = float(info["dt"]) if slot.seconds else 1.0
-                    for m in members:
-                        reward_m = rewards.get(m, 0.0)
-                        if reward_m:
-                            returns[m] += reward_m
-                            discounted[m] += slot.gamma ** (slot.clock + dt if at_end else slot.clock) * reward_m
                 else:
                     m = slot.id
+                    members = slot.members
                     info = infos[m]
                     r = float(rewards[m])
                     terminated, truncated = bool(terminations[m]), bool(truncations[m])
                     now_ready = info.get("ready", True)
-                    dt = float(info["dt"]) if slot.seconds else 1.0
-                    if r:
-                        returns[m] += r
-                        discounted[m] += slot.gamma ** (slot.clock + dt if at_end else slot.clock) * r
+                dt = float(info["dt"]) if slot.seconds else 1.0
+                for m in members:
+                    reward_m = rewards.get(m, 0.0)
+                    if reward_m:
+                        returns[m] += reward_m
+                        discounted[m] += slot.gamma ** (slot.clock + dt if at_end else slot.clock) * reward_m
                 if r:
                     slot.reward += slot.gamma ** (slot.elapsed + dt if at_end else slot.elapsed) * r
                 slot.elapsed += dt
