@@ -354,8 +354,7 @@ class GraWoLF(Learner):
             bootstrap = 0.0
         # Critic: D steps by the TD error, which moves every weight in the trace at once.
         td_error = reward + self.gamma**elapsed * bootstrap - q_sa
-        delta_sum = memory.delta_sum + self._rate_values[0] * td_error * memory.decay_product
-        memory.delta_sum = self._delta_sums[self._agent_index[agent]] = delta_sum  # _set_delta_sum, inlined
+        self._set_delta_sum(agent, memory, memory.delta_sum + self._rate_values[0] * td_error * memory.decay_product)
         memory.last_elapsed = elapsed
         memory.decision = next_decision
         memory.pending_reward = memory.pending_elapsed = 0.0

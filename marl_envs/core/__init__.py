@@ -12,7 +12,7 @@ from marl_envs.core.latency import DelayLine
 from marl_envs.core.motion import HolonomicNavigator
 from marl_envs.core.soccer_field import HalfField
 from marl_envs.core.walker import WalkingRobot, clamp_position, push_apart, push_out_of_disc, walk_velocity_toward
-from marl_envs.core.world import DiscRobot, confine, make_space, separate_discs
+from marl_envs.core.world import DiscRobot, make_space
 
 __all__ = [
     "DelayLine",
@@ -23,10 +23,8 @@ __all__ = [
     "RollingBall",
     "WalkingRobot",
     "clamp_position",
-    "confine",
     "make_space",
     "push_apart",
     "push_out_of_disc",
-    "separate_discs",
     "walk_velocity_toward",
 ]

@@ -288,30 +288,16 @@ class ReachCircleEnv(ParallelEnv):
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
         validation.check_step_agents(self.metadata["name"], self.agents, actions)
-        attacker_action, defender_action = actions[ATTACKER], actions[DEFENDER]
-        # The discrete actions' common case inline (validated as _line_position does).
-        if type(attacker_action) is int and 0 <= attacker_action < NUM_POINTS and not self.continuous_actions:
-            attacker_position = _LINE_POSITIONS[attacker_action]
-        else:
-            attacker_position = self._line_position(ATTACKER, attacker_action)
-        if type(defender_action) is int and 0 <= defender_action < NUM_POINTS and not self.continuous_actions:
-            defender_position = _LINE_POSITIONS[defender_action]
-        else:
-            defender_position = self._line_position(DEFENDER, defender_action)
+        attacker_position = self._line_position(ATTACKER, actions[ATTACKER])
+        defender_position = self._line_position(DEFENDER, actions[DEFENDER])
 
         now = self._history.latest
         seen_by_defender = self._history.delayed
-        arena = self._arena
-        x_lo, x_hi, y_lo, y_hi = arena.x_min, arena.x_max, arena.y_min, arena.y_max
-        # action_point and Field.clamp, inlined: the attacker heads for its point, the defender for the
-        # midpoint between the delayed attacker and its own point.
         ax, ay = now[0], now[1]
-        px, py = -1.5 * attacker_position * ay, 1.5 * attacker_position * ax
-        att_target = (min(max(px, x_lo), x_hi), min(max(py, y_lo), y_hi))
+        att_target = self._arena.clamp(*action_point(ax, ay, attacker_position))
         dax, day = seen_by_defender[0], seen_by_defender[1]
-        px, py = -1.5 * defender_position * day, 1.5 * defender_position * dax
-        px, py = (dax + px) / 2, (day + py) / 2
-        def_target = (min(max(px, x_lo), x_hi), min(max(py, y_lo), y_hi))
+        px, py = action_point(dax, day, defender_position)
+        def_target = self._arena.clamp((dax + px) / 2, (day + py) / 2)
         self._targets = {ATTACKER: att_target, DEFENDER: def_target}
 
         reached, frames = self._simulate(att_target, def_target)
@@ -338,7 +324,7 @@ class ReachCircleEnv(ParallelEnv):
         """The action as a position in [-1, 1] along the action line, validated."""
         if self.continuous_actions:
             return float(validation.box_action(agent, action, self._action_spaces[agent])[0])
-        return (validation.discrete_action(agent, action, NUM_POINTS) - CENTRE_POINT) / CENTRE_POINT
+        return _LINE_POSITIONS[validation.discrete_action(agent, action, NUM_POINTS)]
 
     def _simulate(self, att_target: tuple[float, float], def_target: tuple[float, float]) -> tuple[bool, int]:
         """Run one decision period; returns (attacker reached the circle, frames simulated).
@@ -393,9 +379,8 @@ class ReachCircleEnv(ParallelEnv):
     ) -> WorldFrame:
         """Undo what pymunk's soft contacts allow: overlap, sinking into walls, speed above the limit.
 
-        On the two robots' state as floats, writing back only what changes; the same operations as
-        :func:`~marl_envs.core.world.separate_discs`, :func:`~marl_envs.core.world.confine` and a speed
-        cap, in that order.
+        On the two robots' state as floats (through raw handles), writing back to pymunk only what changes:
+        the discs pushed apart, each robot confined to the field, each speed capped, in that order.
         """
         set_p, set_v = pymunk_fast.set_position, pymunk_fast.set_velocity
         attacker, defender = self._attacker_handle, self._defender_handle
