@@ -272,14 +272,7 @@ class GraWoLF(Learner):
             sums = (workspace.flat @ self._kernel).tolist()
         else:
             sums = (self._cell_table[cells].ravel() @ self._kernel).tolist()
-        prefs, avg_prefs = sums[:n], sums[n : 2 * n]
-        if len(self._delta_sums) == 1:  # one agent: _q, inlined
-            delta_sum = self._delta_sums[0]
-            q = sums[2 * n : 3 * n]
-            if delta_sum:
-                q = [v + delta_sum * e for v, e in zip(q, sums[3 * n :], strict=True)]
-        else:
-            q = self._q(sums)
+        prefs, avg_prefs, q = sums[:n], sums[n : 2 * n], self._q(sums)
         top = max(prefs)
         weights = [exp(p - top) for p in prefs]
         if not sample:
