@@ -435,7 +435,9 @@ class GraWoLF(Learner):
         mix = self._fold_mix[agent]
         mix[column, W] = memory.delta_sum
         mix[column, column] = memory.decay_product if keep_trace else 0.0
-        self._cell_table[cells] = self._cell_table[cells] @ mix
+        block = self._cell_table.take(cells, axis=0, mode="clip")  # cells are in range
+        # As one (rows, columns) product: matmul of the 3-D block would loop over its cells.
+        self._cell_table[cells] = (block.reshape(-1, block.shape[-1]) @ mix).reshape(block.shape)
         self._version += 1
         if not keep_trace:  # (a kept trace keeps its cells: a superset, folding the others adds zero)
             memory.touched = None
