@@ -269,9 +269,9 @@ class GraWoLF(Learner):
         if sample:
             workspace = self._workspaces[agent]
             self._cell_table.take(cells, axis=0, out=workspace.cells, mode="clip")  # cells are in range
-            sums = (workspace.flat @ self._kernel).tolist()
+            sums = workspace.flat.dot(self._kernel).tolist()
         else:
-            sums = (self._cell_table[cells].ravel() @ self._kernel).tolist()
+            sums = self._cell_table[cells].ravel().dot(self._kernel).tolist()
         prefs, avg_prefs, q = sums[:n], sums[n : 2 * n], self._q(sums)
         top = max(prefs)
         weights = [exp(p - top) for p in prefs]
@@ -399,7 +399,7 @@ class GraWoLF(Learner):
             q_sa = q[action] + (memory.delta_sum - decision.delta_sum) * decision.trace[action]
         else:
             self._cell_table.take(cells, axis=0, out=workspace.cells, mode="clip")
-            q_sa = self._q((workspace.flat @ self._kernel).tolist())[action]
+            q_sa = self._q(workspace.flat.dot(self._kernel).tolist())[action]
         column = self._agent_column[agent]
         inverse = 1.0 / memory.decay_product
         change = workspace.change
@@ -408,7 +408,7 @@ class GraWoLF(Learner):
         ]  # delta gamma^t pi f_w
         change[action, column] = inverse
         change[action, column + 1] = memory.delta_sum * inverse
-        np.matmul(self._augmented, workspace.stack, out=self._updated)  # theta, the update counts, E and F
+        self._augmented.dot(workspace.stack, self._updated)  # theta, the update counts, E and F
         change[action, column] = change[action, column + 1] = 0.0
         average = self._updated_average
         average += (self._updated_theta - average) / self._updated_count  # the per-weight running mean of theta
@@ -437,7 +437,7 @@ class GraWoLF(Learner):
         mix[column, column] = memory.decay_product if keep_trace else 0.0
         block = self._cell_table.take(cells, axis=0, mode="clip")  # cells are in range
         # As one (rows, columns) product: matmul of the 3-D block would loop over its cells.
-        self._cell_table[cells] = (block.reshape(-1, block.shape[-1]) @ mix).reshape(block.shape)
+        self._cell_table[cells] = block.reshape(-1, block.shape[-1]).dot(mix).reshape(block.shape)
         self._version += 1
         if not keep_trace:  # (a kept trace keeps its cells: a superset, folding the others adds zero)
             memory.touched = None
