@@ -223,10 +223,7 @@ class GraWoLF(Learner):
 
     # -- acting -------------------------------------------------------------------------------------
     def act(self, agent: str, obs: Any, explore: bool = True) -> int:
-        try:
-            memory = self._memory[agent]
-        except KeyError:
-            memory = self._memory_of(agent)  # raises the clear error
+        memory = self._memory_of(agent)
         decision = memory.decision
         if decision is not None and decision.obs is obs:  # observe() decided at this very observation
             return decision.action + self.action_start
@@ -267,9 +264,7 @@ class GraWoLF(Learner):
         """A decision at ``obs``; with ``sample``, for ``agent``, gathered into its workspace."""
         n = self.num_actions
         if sample:
-            workspace = self._workspaces[agent]
-            self._cell_table.take(cells, axis=0, out=workspace.cells, mode="clip")  # cells are in range
-            sums = workspace.flat.dot(self._kernel).tolist()
+            sums = self._gather(self._workspaces[agent], cells)
         else:
             sums = self._cell_table[cells].ravel().dot(self._kernel).tolist()
         prefs, avg_prefs, q = sums[:n], sums[n : 2 * n], self._q(sums)
@@ -286,6 +281,12 @@ class GraWoLF(Learner):
         j = 3 + self._agent_index[agent]
         trace = sums[j * n : (j + 1) * n]
         return _Decision(cells, key, action, weights, avg_prefs, q, time, obs, self._version, trace, memory.delta_sum)
+
+    def _gather(self, workspace: _Workspace, cells: np.ndarray) -> list[float]:
+        """Gather the cells' block into ``workspace``; return the kernel's per-action sums of theta,
+        theta_avg, W - sum_j F_j and each E_j."""
+        self._cell_table.take(cells, axis=0, out=workspace.cells, mode="clip")  # cells are in range
+        return workspace.flat.dot(self._kernel).tolist()
 
     def _q(self, sums: list[float]) -> list[float]:
         """Every action's ``Q`` from the kernel's per-action sums, with the current D_j."""
@@ -310,10 +311,7 @@ class GraWoLF(Learner):
 
     def observe(self, transition: Transition) -> Stats:
         agent = transition.agent
-        try:
-            memory = self._memory[agent]
-        except KeyError:
-            memory = self._memory_of(agent)  # raises the clear error
+        memory = self._memory_of(agent)
         decision = memory.decision
         if decision is None:
             raise ValueError(f"learner {self.name!r}: a transition of {agent!r} arrived before it acted")
@@ -398,8 +396,7 @@ class GraWoLF(Learner):
             # Only this agent's D moved since the decision: Q(s, a) = W + D E - F, with the newer D.
             q_sa = q[action] + (memory.delta_sum - decision.delta_sum) * decision.trace[action]
         else:
-            self._cell_table.take(cells, axis=0, out=workspace.cells, mode="clip")
-            q_sa = self._q(workspace.flat.dot(self._kernel).tolist())[action]
+            q_sa = self._q(self._gather(workspace, cells))[action]
         column = self._agent_column[agent]
         inverse = 1.0 / memory.decay_product
         change = workspace.change
