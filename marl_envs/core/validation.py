@@ -13,12 +13,8 @@ from gymnasium import spaces
 
 def check_step_agents(env_name: str, live_agents: list[str], actions: Any) -> None:
     """Raise if ``actions`` is not a dict with exactly one entry per live agent."""
-    if type(actions) is dict and len(actions) == len(live_agents):  # the common case first: every step
-        for agent in live_agents:
-            if agent not in actions:
-                break
-        else:
-            return
+    if type(actions) is dict and len(actions) == len(live_agents) and all(a in actions for a in live_agents):
+        return  # the common case, checked first because it runs on every step
     if not live_agents:
         raise ValueError(
             f"{env_name}: step() called with no live agents: call reset() first "

@@ -311,7 +311,7 @@ class ReachCircleEnv(ParallelEnv):
         rewards = {ATTACKER: reward, DEFENDER: -reward}
         terminations = dict.fromkeys(agents, reached)
         truncations = dict.fromkeys(agents, truncated)
-        infos = {ATTACKER: {"time": self._time, "dt": dt}, DEFENDER: {"time": self._time, "dt": dt}}
+        infos = {agent: {"time": self._time, "dt": dt} for agent in agents}
         if reached or truncated:
             self.agents = []
         if self.render_mode is not None:
@@ -406,17 +406,8 @@ class ReachCircleEnv(ParallelEnv):
         ax, ay, avx, avy = _confined(attacker, self._arena, ax, ay, avx, avy)
         dx, dy, dvx, dvy = _confined(defender, self._arena, dx, dy, dvx, dvy)
         # Contacts can hand a robot a little of its opponent's momentum; the motors cannot exceed vmax.
-        vmax = self.max_speed
-        speed2 = avx * avx + avy * avy
-        if speed2 > vmax * vmax:
-            scale = vmax / math.sqrt(speed2)
-            avx, avy = avx * scale, avy * scale
-            set_v(attacker, (avx, avy))
-        speed2 = dvx * dvx + dvy * dvy
-        if speed2 > vmax * vmax:
-            scale = vmax / math.sqrt(speed2)
-            dvx, dvy = dvx * scale, dvy * scale
-            set_v(defender, (dvx, dvy))
+        avx, avy = _speed_capped(attacker, self.max_speed, avx, avy)
+        dvx, dvy = _speed_capped(defender, self.max_speed, dvx, dvy)
         return ax, ay, avx, avy, dx, dy, dvx, dvy
 
     # -- observations -------------------------------------------------------------------------------
@@ -515,6 +506,18 @@ def _confined(body: Any, arena: Field, x: float, y: float, vx: float, vy: float)
     pymunk_fast.set_position(body, (cx, cy))
     pymunk_fast.set_velocity(body, (vx, vy))
     return cx, cy, vx, vy
+
+
+def _speed_capped(body: Any, vmax: float, vx: float, vy: float) -> tuple[float, float]:
+    """A robot's velocity scaled down to ``vmax`` if above it (written to pymunk through the raw ``body``
+    handle only then)."""
+    speed2 = vx * vx + vy * vy
+    if speed2 <= vmax * vmax:
+        return vx, vy
+    scale = vmax / math.sqrt(speed2)
+    vx, vy = vx * scale, vy * scale
+    pymunk_fast.set_velocity(body, (vx, vy))
+    return vx, vy
 
 
 def _check_count(name: str, value: Any) -> int:
