@@ -6,6 +6,10 @@ unknown key, a value of the wrong type or out of its range is a :class:`ConfigEr
 the dotted key, e.g. ``configs/x.yaml: train.episodes: expected an integer >= 0, got -3``. Each learner's
 ``config:`` block is validated against that learner type's own ``Config`` dataclass.
 
+YAML anchors and aliases (``config: &grawolf`` ... ``config: *grawolf``) are expanded into independent
+copies on load (:func:`unshare`): ``yaml.safe_load`` returns one shared object for every alias, so without
+this ``--set learners.attacker.config.beta=0.2`` would change the defender's ``config`` too.
+
 ``--set key=value`` overrides (:func:`apply_overrides`) use dotted keys (``train.episodes=100``), parse the
 value as YAML (``true``, ``0.5``, ``[1, 2]``), and accept ``*`` for every entry of a mapping
 (``learners.*.config.variant=slow``).
@@ -100,11 +104,27 @@ class RunConfig:
 DEFAULT_CONFIG = "grawolf_reach_circle.yaml"
 
 
+def unshare(data: Any) -> Any:
+    """``data`` with every mapping and list rebuilt, so no two places share one object.
+
+    ``yaml.safe_load`` returns the very same dict for an anchor and each of its aliases, and
+    ``copy.deepcopy`` keeps such sharing (its memo maps one object to one copy), so both would let a
+    change to one learner's ``config`` show up in the other's. Scalars are immutable and kept as they are.
+    """
+    if isinstance(data, Mapping):
+        return {key: unshare(value) for key, value in data.items()}
+    if isinstance(data, list):
+        return [unshare(value) for value in data]
+    if isinstance(data, tuple):
+        return tuple(unshare(value) for value in data)
+    return data
+
+
 def read_yaml(path: str | Path) -> dict[str, Any]:
-    """The mapping in a YAML file (safe_load), or a ConfigError naming the file."""
+    """The mapping in a YAML file (safe_load, aliases expanded into copies), or a ConfigError naming the file."""
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text())
+        data = unshare(yaml.safe_load(path.read_text()))
     except yaml.YAMLError as err:
         raise ConfigError(f"{path}: not valid YAML: {err}") from err
     if data is None:
@@ -126,9 +146,9 @@ def load_run_config(
 ) -> RunConfig:
     """A validated :class:`RunConfig` from a YAML file (None: the embedded default) plus ``--set`` overrides."""
     if data is not None:
-        raw, source = copy.deepcopy(dict(data)), "<config>"
+        raw, source = copy.deepcopy(unshare(data)), "<config>"
     elif path is None:
-        raw, source = yaml.safe_load(default_config_text()), f"<embedded {DEFAULT_CONFIG}>"
+        raw, source = unshare(yaml.safe_load(default_config_text())), f"<embedded {DEFAULT_CONFIG}>"
     else:
         raw, source = read_yaml(path), str(path)
     if overrides:
@@ -184,7 +204,8 @@ def dump_yaml(config: Any) -> str:
 # -- overrides --------------------------------------------------------------------------------------
 def apply_overrides(raw: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
     """``raw`` with every ``key=value`` of ``overrides`` set (dotted keys, YAML values, ``*`` wildcards)."""
-    result = copy.deepcopy(dict(raw))
+    # unshare first: deepcopy alone keeps two aliases one object, and a --set would change both.
+    result = copy.deepcopy(unshare(raw))
     for item in overrides:
         key, sep, text = item.partition("=")
         if not sep or not key:

@@ -142,3 +142,17 @@ def test_resolved_config_round_trips():
     config = load_run_config(None, ["seed=5"])
     again = run_config_from_dict(yaml.safe_load(dump_yaml(config)), "dumped")
     assert again == config
+
+
+def test_yaml_aliases_become_independent_copies(tmp_path):
+    # The shipped circle configs give both learners one `config: &grawolf` block; a --set on one learner
+    # must not reach the other through the shared object yaml.safe_load returns for the alias.
+    for path in (None, ROOT / "configs" / "reach_circle" / "grawolf.yaml"):
+        config = load_run_config(path, ["learners.attacker.config.beta=0.2"])
+        assert config.learners["attacker"].config.beta == 0.2
+        assert config.learners["defender"].config.beta == 0.5
+        assert config.learners["attacker"].config is not config.learners["defender"].config
+    raw = yaml.safe_load("a: &x {b: [1, 2]}\nc: *x\n")
+    assert raw["a"] is raw["c"]  # what PyYAML does: one object for the anchor and its alias
+    changed = apply_overrides(raw, ["a.b=[3]"])
+    assert changed == {"a": {"b": [3]}, "c": {"b": [1, 2]}}

@@ -48,6 +48,18 @@ def test_plan_is_the_grid_times_the_seeds_and_checks_the_config(tmp_path):
         plan_sweep(None, [0], parse_grid(["train.no_such_key=1,2"]), tmp_path)
 
 
+def test_a_grid_over_both_learners_gives_one_distinct_config_per_point(tmp_path):
+    # Both circle learners share one YAML anchor; each grid point must still be its own config.
+    from agents.config import load_run_config, to_dict
+
+    grid = parse_grid(["learners.attacker.config.beta=0.2,0.5", "learners.defender.config.beta=0.2,0.5"])
+    jobs = plan_sweep(None, [0], grid, tmp_path, overrides=TINY)
+    configs = [load_run_config(j["config"], overrides=j["overrides"]) for j in jobs]
+    betas = [(c.learners["attacker"].config.beta, c.learners["defender"].config.beta) for c in configs]
+    assert betas == [(0.2, 0.2), (0.2, 0.5), (0.5, 0.2), (0.5, 0.5)]
+    assert len({str(to_dict(c)) for c in configs}) == len(jobs) == 4
+
+
 def test_local_and_ray_backends_give_identical_run_directories(tmp_path):
     pytest.importorskip("ray")
     local = run_sweep(None, [0, 1], [], tmp_path / "local", backend="local", workers=2, overrides=TINY)
