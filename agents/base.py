@@ -102,6 +102,7 @@ class LearnerSpec:
     action_space: spaces.Space  # the space of the actions act() returns
     seed: np.random.SeedSequence  # the learner's own seed; derive every RNG from it
     joint_members: tuple[str, ...] = ()  # for a joint learner: the env agents of its team, in order
+    env: Any = None  # the env it plays in, for learners that act by the env's own rules (``scripted``)
 
 
 class Learner(abc.ABC):

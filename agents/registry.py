@@ -12,6 +12,7 @@ from types import ModuleType
 
 LEARNERS: dict[str, str] = {
     "random": "agents.random_learner",
+    "scripted": "agents.scripted_learner",
     "grawolf": "agents.grawolf",
     "ddpg": "agents.ddpg",
 }

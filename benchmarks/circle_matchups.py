@@ -1,55 +1,108 @@
-"""Fixed-policy matchups on reach_circle_v0: the spec's sanity numbers for the game.
+"""Is it the same game? Scripted matchups on reach_circle_v0, with and without latency.
 
-    python benchmarks/circle_matchups.py [--episodes 1000] [--latency 0.1]
+    python benchmarks/circle_matchups.py [--episodes 1000] [--quick] [--out benchmarks/results/circle_matchups]
 
-Prints the attacker's mean discounted reward (0.8 per second) for random/centre attackers against
-random/blocking defenders, and the median time to reach the circle. The spec's prototype reported
-random v random 0.62, centre v random 0.75 and random v blocker 0.04.
+For each matchup of scripted players (``marl_envs.reach_circle.scripted``) and each latency (0.1 s, the
+paper's, and 0), plays seeded episodes (episode k: ``reset(seed=k)``; the random players seeded 0 and 1)
+and reports the attacker's mean discounted reward (0.8 per second: 1 for an instant arrival, 0 for none),
+the share of episodes in which it reached the circle and the median time it took. Writes OUT.json and
+OUT.md and prints the table. Beside each row: what a prototype of the same task definition measured, and
+what the GraWoLF paper's argument needs (a blocker beaten by a fake with latency, never without).
 """
 
 from __future__ import annotations
 
 import argparse
 import statistics
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 
 from marl_envs import reach_circle_v0
+from marl_envs.reach_circle.scripted import policy
 
-CENTRE = 3  # the action naming the circle's centre (for the defender: block the straight line)
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _results import write_results
+
+ATTACKER, DEFENDER = "attacker", "defender"
+# (attacker, defender, what the prototype measured at latency 0.1 and at 0; None where it gave no figure)
+MATCHUPS = (
+    ("random", "random", 0.62, None),
+    ("centre", "random", 0.75, None),
+    ("random", "block", 0.04, None),
+    ("centre", "block", None, None),
+    ("feint", "block", 0.72, 0.00),
+    ("feint", "lead", 0.34, None),
+)
+LATENCIES = (0.1, 0.0)
 
 
-def play(policy_a, policy_d, episodes: int, latency: float, seed: int = 0) -> tuple[float, float | None]:
+def play(attacker: str, defender: str, latency: float, episodes: int) -> dict[str, float | None]:
     env = reach_circle_v0.parallel_env(latency=latency)
-    rng = np.random.default_rng(seed)
+    a_policy = policy(attacker, 0, agent=ATTACKER, env=env)
+    d_policy = policy(defender, 1, agent=DEFENDER, env=env)
     returns, times = [], []
     for episode in range(episodes):
-        env.reset(seed=seed + episode)
+        observations, _ = env.reset(seed=episode)
+        for p in (a_policy, d_policy):
+            if hasattr(p, "reset"):
+                p.reset()
         while env.agents:
-            _, rewards, terminations, _, infos = env.step({"attacker": policy_a(rng), "defender": policy_d(rng)})
-        returns.append(rewards["attacker"] * 0.8 ** infos["attacker"]["time"])
-        if terminations["attacker"]:
-            times.append(infos["attacker"]["time"])
-    return float(np.mean(returns)), (statistics.median(times) if times else None)
+            actions = {ATTACKER: a_policy(observations[ATTACKER]), DEFENDER: d_policy(observations[DEFENDER])}
+            observations, rewards, terminations, _, infos = env.step(actions)
+        returns.append(rewards[ATTACKER] * 0.8 ** infos[ATTACKER]["time"])
+        if terminations[ATTACKER]:
+            times.append(infos[ATTACKER]["time"])
+    return {
+        "discounted": float(np.mean(returns)),
+        "reached": len(times) / episodes,
+        "median_time": statistics.median(times) if times else None,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--episodes", type=int, default=1000)
-    parser.add_argument("--latency", type=float, default=0.1)
+    parser.add_argument("--episodes", type=int, default=1000, help="episodes per matchup and latency (1000)")
+    parser.add_argument("--quick", action="store_true", help="100 episodes each (a smoke run)")
+    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "circle_matchups")
     args = parser.parse_args(argv)
-    rand = lambda rng: int(rng.integers(7))  # noqa: E731
-    centre = lambda rng: CENTRE  # noqa: E731
-    print(f"attacker discounted reward over {args.episodes} episodes, latency {args.latency} s")
-    for name, a, d in (
-        ("random v random", rand, rand),
-        ("centre v random", centre, rand),
-        ("random v blocker", rand, centre),
-        ("centre v blocker", centre, centre),
-    ):
-        value, median_time = play(a, d, args.episodes, args.latency)
-        when = f"median {median_time:.1f} s to the circle" if median_time is not None else "never reached"
-        print(f"  {name:18s} {value:.3f}  ({when})")
+    episodes = 100 if args.quick else args.episodes
+    if episodes < 1:
+        parser.error(f"--episodes must be at least 1, got {episodes}")
+    rows = []
+    started = time.perf_counter()
+    for attacker, defender, proto_lat, proto_zero in MATCHUPS:
+        row = {"attacker": attacker, "defender": defender, "prototype": {"0.1": proto_lat, "0": proto_zero}}
+        for latency in LATENCIES:
+            row[str(latency)] = play(attacker, defender, latency, episodes)
+        rows.append(row)
+        print(f"  {attacker} v {defender}: done ({time.perf_counter() - started:.0f} s)", flush=True)
+
+    def cell(result: dict) -> str:
+        when = f"{result['median_time']:.1f} s" if result["median_time"] is not None else "never"
+        return f"{result['discounted']:.3f} ({result['reached']:.0%}, {when})"
+
+    def proto(value: float | None) -> str:
+        return "" if value is None else f"{value:.2f}"
+
+    command = "python benchmarks/circle_matchups.py" + (" --quick" if args.quick else f" --episodes {episodes}")
+    lines = [
+        f"Attacker's mean discounted reward over {episodes} seeded episodes (share reaching the circle, median "
+        f"time to it), `{command}`:",
+        "",
+        "| attacker v defender | latency 0.1 s | latency 0 | prototype, 0.1 s | prototype, 0 |",
+        "|---|---|---|---|---|",
+    ]
+    for row in rows:
+        lines.append(
+            f"| {row['attacker']} v {row['defender']} | {cell(row['0.1'])} | {cell(row['0.0'])} | "
+            f"{proto(row['prototype']['0.1'])} | {proto(row['prototype']['0'])} |"
+        )
+    results = {"command": command, "episodes": episodes, "latencies": list(LATENCIES), "matchups": rows}
+    write_results(args.out, results, "\n".join(lines) + "\n")
     return 0
 
 

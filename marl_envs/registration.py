@@ -21,6 +21,8 @@ class EnvEntry:
     module: str  # the versioned shim with parallel_env() and env()
     summary: str
     gymnasium_ids: tuple[str, ...] = ()  # Gymnasium registry ids of its single-agent views
+    # The module of its scripted policies (``POLICIES`` and ``policy(name, seed, agent=, env=)``), if any.
+    scripted: str | None = None
 
 
 ENVS: tuple[EnvEntry, ...] = (
@@ -29,6 +31,7 @@ ENVS: tuple[EnvEntry, ...] = (
         id="marl_envs/reach_circle-v0",
         module="marl_envs.reach_circle_v0",
         summary="1v1 adversarial: an attacker tries to reach a circle, a defender blocks it (100 ms latency)",
+        scripted="marl_envs.reach_circle.scripted",
     ),
     EnvEntry(
         name="free_kick",
@@ -36,6 +39,7 @@ ENVS: tuple[EnvEntry, ...] = (
         module="marl_envs.free_kick_v0",
         summary="2v2 cooperative: two attackers take a free kick against a scripted defender and goalkeeper",
         gymnasium_ids=("marl_envs/FreeKickJAL-v0",),
+        scripted="marl_envs.free_kick.scripted",
     ),
 )
 

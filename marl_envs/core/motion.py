@@ -21,8 +21,11 @@ class HolonomicNavigator:
       the fastest speed from which the robot can still brake to a stop at the target;
     * if the straight segment to the target passes within ``clearance`` of an obstacle's centre, the
       robot heads for the point where its tangent to that inflated disc touches it, on the side of the
-      target (the smaller detour), instead of straight at the target; a target that itself lies inside
-      the inflated disc is approached directly (the robots then meet, and the physics resolves it);
+      target (the smaller detour), instead of straight at the target;
+    * the rule has no exception: a target that lies inside an obstacle's inflated disc is replaced by the
+      nearest point of that disc's edge, approached around the disc like any other target, never through
+      it. (Letting a robot drive straight into the other one makes body-blocking unbeatable: the
+      defender then simply parks on the attacker's line, and latency stops mattering.)
     * the velocity command moves from the robot's current velocity toward the desired one by at most
       ``max_accel * dt``: no teleporting and no instant stops.
 
@@ -46,11 +49,13 @@ class HolonomicNavigator:
         self, px: float, py: float, tx: float, ty: float, obstacles: Sequence[tuple[float, float]]
     ) -> tuple[float, float]:
         """The direction to move in (not normalised): straight at the target or along a tangent."""
+        for ox, oy in obstacles:
+            tx, ty = _outside(tx, ty, ox, oy, px, py, self.clearance)
         dx, dy = tx - px, ty - py
         r2 = self.clearance * self.clearance
         first = None  # (fraction along the path, obstacle offset) of the first obstacle in the way
         for ox, oy in obstacles:
-            s = _blocking(px, py, dx, dy, tx, ty, ox, oy, r2)
+            s = _blocking(px, py, dx, dy, ox, oy, r2)
             if s is not None and (first is None or s < first[0]):
                 first = (s, ox - px, oy - py)
         if first is None:
@@ -69,6 +74,8 @@ class HolonomicNavigator:
         obstacles: Sequence[tuple[float, float]] = (),
     ) -> tuple[float, float]:
         """The velocity command for one physics step of ``dt`` seconds toward target ``(tx, ty)``."""
+        for ox, oy in obstacles:
+            tx, ty = _outside(tx, ty, ox, oy, px, py, self.clearance)
         hx, hy = self.heading(px, py, tx, ty, obstacles)
         return self._accelerate(px, py, vx, vy, tx, ty, hx, hy, dt)
 
@@ -80,17 +87,18 @@ class HolonomicNavigator:
         Same result as ``command(..., obstacles=[(ox, oy)])``; the blocking test is inlined because this
         runs twice per physics step.
         """
-        dx, dy = tx - px, ty - py
-        hx, hy = dx, dy
         r = self.clearance
         r2 = r * r
-        if (tx - ox) ** 2 + (ty - oy) ** 2 > r2:
-            seg2 = dx * dx + dy * dy
-            s = ((ox - px) * dx + (oy - py) * dy) / seg2 if seg2 > 0.0 else 0.0
-            s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
-            cx, cy = px + s * dx - ox, py + s * dy - oy
-            if cx * cx + cy * cy < r2:
-                hx, hy = _tangent(ox - px, oy - py, dx, dy, r)
+        if (tx - ox) ** 2 + (ty - oy) ** 2 <= r2:
+            tx, ty = _outside(tx, ty, ox, oy, px, py, r)
+        dx, dy = tx - px, ty - py
+        hx, hy = dx, dy
+        seg2 = dx * dx + dy * dy
+        s = ((ox - px) * dx + (oy - py) * dy) / seg2 if seg2 > 0.0 else 0.0
+        s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
+        cx, cy = px + s * dx - ox, py + s * dy - oy
+        if cx * cx + cy * cy < r2:
+            hx, hy = _tangent(ox - px, oy - py, dx, dy, r)
         return self._accelerate(px, py, vx, vy, tx, ty, hx, hy, dt)
 
     def _accelerate(
@@ -115,21 +123,38 @@ class HolonomicNavigator:
         return vx + dvx, vy + dvy
 
 
-def _blocking(
-    px: float, py: float, dx: float, dy: float, tx: float, ty: float, ox: float, oy: float, r2: float
-) -> float | None:
+def _blocking(px: float, py: float, dx: float, dy: float, ox: float, oy: float, r2: float) -> float | None:
     """Where along the segment p -> t (a fraction in [0, 1]) an obstacle blocks it, or None.
 
-    The segment is blocked when it passes within sqrt(r2) of the obstacle's centre, unless the target
-    itself lies inside that inflated disc (then the robot goes straight and the robots meet).
+    The segment is blocked when it passes within sqrt(r2) of the obstacle's centre (a target inside that
+    inflated disc has already been moved to its edge by :func:`_outside`).
     """
-    if (tx - ox) ** 2 + (ty - oy) ** 2 <= r2:
-        return None
     seg2 = dx * dx + dy * dy
     s = ((ox - px) * dx + (oy - py) * dy) / seg2 if seg2 > 0.0 else 0.0
     s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
     cx, cy = px + s * dx - ox, py + s * dy - oy
     return s if cx * cx + cy * cy < r2 else None
+
+
+# The edge point is put this much (relative) outside the inflated disc, so that the segment ending there
+# does not count as passing within the clearance through rounding.
+_EDGE = 1.0 + 1e-9
+
+
+def _outside(tx: float, ty: float, ox: float, oy: float, px: float, py: float, r: float) -> tuple[float, float]:
+    """The target, or, if it lies inside the disc of radius ``r`` about ``(ox, oy)``, that disc's edge point
+    nearest to it (toward the robot at ``(px, py)`` when the target is the disc's very centre)."""
+    wx, wy = tx - ox, ty - oy
+    dist2 = wx * wx + wy * wy
+    if dist2 > r * r:
+        return tx, ty
+    if dist2 < 1e-24:
+        wx, wy = px - ox, py - oy
+        dist2 = wx * wx + wy * wy
+        if dist2 < 1e-24:
+            wx, wy, dist2 = 1.0, 0.0, 1.0  # robot, obstacle and target coincide: any edge point will do
+    scale = r * _EDGE / math.sqrt(dist2)
+    return ox + wx * scale, oy + wy * scale
 
 
 def _tangent(wx: float, wy: float, dx: float, dy: float, r: float) -> tuple[float, float]:

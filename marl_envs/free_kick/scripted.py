@@ -210,4 +210,37 @@ def scripted_policy(env: Any, tactic: str = "pass") -> ScriptedAttackers:
     return ScriptedAttackers(env, tactic=tactic)
 
 
-__all__ = ["ATTACKERS", "ATTACKER_0", "ATTACKER_1", "TACTICS", "ScriptedAttackers", "scripted_policy", "teammate_view"]
+#: The scripted policies by name, as the ``scripted`` learner type and ``marl rollout`` name them: one per
+#: tactic, each playing either attacker (or the whole team through the joint-action view).
+POLICIES: dict[str, tuple[str, ...]] = {tactic: ATTACKERS for tactic in TACTICS}
+
+
+def policy(name: str, seed: int | None = None, *, agent: str | None = None, env: Any = None, **kwargs: Any):
+    """The scripted team's tactic ``name`` as a callable ``observation -> action`` for one attacker.
+
+    The callable is the team's :meth:`ScriptedAttackers.act` (one attacker's 5-value action from its own
+    observation); ``.joint_action`` of the same object gives the joint-action view's 10 values. ``env``
+    (the free-kick env it plays in) is required: the team plans with its geometry. ``seed`` is accepted
+    for a uniform interface; the team draws no random numbers.
+    """
+    if name not in POLICIES:
+        raise ValueError(f"unknown free_kick scripted policy {name!r}; expected one of {sorted(POLICIES)}")
+    if agent is not None and agent not in POLICIES[name]:
+        raise ValueError(f"free_kick scripted policy {name!r} plays {' or '.join(POLICIES[name])}, not {agent!r}")
+    if env is None:
+        raise ValueError(f"free_kick scripted policy {name!r} needs the env it plays in (env=...)")
+    team = ScriptedAttackers(env, tactic=name, **kwargs)
+    return team.act
+
+
+__all__ = [
+    "ATTACKERS",
+    "ATTACKER_0",
+    "ATTACKER_1",
+    "POLICIES",
+    "TACTICS",
+    "ScriptedAttackers",
+    "policy",
+    "scripted_policy",
+    "teammate_view",
+]

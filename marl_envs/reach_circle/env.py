@@ -329,6 +329,11 @@ class ReachCircleEnv(ParallelEnv):
     def _simulate(self, att_target: tuple[float, float], def_target: tuple[float, float]) -> tuple[bool, int]:
         """Run one decision period; returns (attacker reached the circle, frames simulated).
 
+        The navigation modules run on the robots' own world models: each steers around the opponent as
+        it saw it ``latency`` ago (the frame history's delayed entry), not where the opponent truly is.
+        That is what lets a fake work: a robot that dodges where the other *was* can be wrong-footed,
+        and only the physics (a real contact) stops it.
+
         The hot loop of the env: pymunk is called through :mod:`~marl_envs.core.pymunk_fast`, its state
         read once per physics step as plain floats, and the overlap/wall/speed projections only run when a
         limit is actually violated.
@@ -354,9 +359,11 @@ class ReachCircleEnv(ParallelEnv):
         p, v = get_p(defender), get_v(defender)
         dx, dy, dvx, dvy = p.x, p.y, v.x, v.y
         for frame in range(1, self.frames_per_decision + 1):
+            # Each robot's navigation avoids the opponent where its world model has it: `latency` old.
+            seen = self._history.delayed
             for _ in range(self.substeps):
-                set_v(attacker, steer(ax, ay, avx, avy, atx, aty, h, dx, dy))
-                set_v(defender, steer(dx, dy, dvx, dvy, dtx, dty, h, ax, ay))
+                set_v(attacker, steer(ax, ay, avx, avy, atx, aty, h, seen[4], seen[5]))
+                set_v(defender, steer(dx, dy, dvx, dvy, dtx, dty, h, seen[0], seen[1]))
                 step(space, h)
                 p, v = get_p(attacker), get_v(attacker)
                 ax, ay, avx, avy = p.x, p.y, v.x, v.y
@@ -422,7 +429,7 @@ class ReachCircleEnv(ParallelEnv):
                 DEFENDER: np.array(defender_view, dtype=np.float32),
             }
         # One array for both (a row each): half the numpy calls of one array per agent.
-        both = np.array((_rotated(attacker_view), _rotated(defender_view)), dtype=np.float32)
+        both = np.array((rotated_view(attacker_view), rotated_view(defender_view)), dtype=np.float32)
         return {ATTACKER: both[0], DEFENDER: both[1]}
 
     def state(self) -> np.ndarray:
@@ -477,7 +484,7 @@ class ReachCircleEnv(ParallelEnv):
             self._renderer = None
 
 
-def _rotated(view: WorldFrame) -> tuple[float, ...]:
+def rotated_view(view: WorldFrame) -> tuple[float, ...]:
     """The 7-value observation: the world turned so that the attacker lies on the positive x axis."""
     ax, ay, avx, avy, dx, dy, dvx, dvy = view
     d = math.hypot(ax, ay)
