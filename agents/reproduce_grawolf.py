@@ -9,7 +9,12 @@ For each variant (``wolf``, ``slow``, ``fast``) and seed:
    learner trains ``challenger_episodes`` trials (4000) against it, then the pair is evaluated; the mean
    over the three freeze points is that side's worst case. The challenger is the ``wolf`` variant for
    every policy by default (one challenger algorithm, so the variants' worst cases are comparable);
-   ``challenger_variant="same"`` gives each policy a challenger of its own variant.
+   ``challenger_variant="same"`` gives each policy a challenger of its own variant;
+4. exploitability: every frozen defender also meets the scripted ``feint`` attacker (circle while the
+   line is blocked, dash once it opens: the latency fake), and a defender's exploitability is the mean
+   over the freeze points of the better of its challenger and ``feint``; for reference, a challenger
+   (the same GraWoLF challenger, same trials) also trains against the scripted ``block`` defender, the
+   strategy that is unbeatable without latency.
 
 Every run is an ordinary run directory under ``OUT`` (``train/``; ``challenge/``, named by the frozen
 side, the freeze point and the challenger's variant; evaluations as JSON under ``eval/``), the jobs fan
@@ -34,8 +39,9 @@ from typing import Any
 
 import numpy as np
 
-from agents.config import apply_overrides, dump_yaml, load_run_config, run_config_from_dict, to_dict
+from agents.config import LearnerEntry, apply_overrides, dump_yaml, load_run_config, run_config_from_dict, to_dict
 from agents.evaluation import challenge, evaluate, policy_config, random_like
+from agents.scripted_learner import Config as ScriptedConfig
 from agents.sweep import BACKENDS, print_progress, run_jobs
 from agents.trainer import Trainer
 
@@ -116,6 +122,9 @@ def eval_job(job: dict[str, Any]) -> dict[str, Any]:
         config = run_config_from_dict(raw, "reproduce R v R")
         for entry in config.learners.values():
             entry.type, entry.config = "random", random_like(entry.config)
+    elif job["matchup"] == "FvL":
+        config, _ = policy_config(job["run_dir"], job["checkpoint"])
+        config.learners["attacker"] = scripted_like(config.learners["attacker"], "feint")
     else:
         random_side = "defender" if job["matchup"] == "LvR" else "attacker"
         config, _ = policy_config(job["run_dir"], job["checkpoint"], random=[random_side])
@@ -124,20 +133,40 @@ def eval_job(job: dict[str, Any]) -> dict[str, Any]:
     return summary
 
 
+def scripted_like(entry: LearnerEntry, policy: str) -> LearnerEntry:
+    """``entry``'s agents played by the scripted ``policy``, its returns discounted as ``entry``'s were."""
+    config = ScriptedConfig(
+        policy=policy,
+        gamma=float(getattr(entry.config, "gamma", 1.0)),
+        time_unit=getattr(entry.config, "time_unit", "auto"),
+    )
+    return LearnerEntry(type="scripted", agents=list(entry.agents), config=config, frozen=True)
+
+
 def challenge_job(job: dict[str, Any]) -> dict[str, Any]:
-    """A fresh challenger against one side frozen at one checkpoint; cached as challenge.json."""
+    """A fresh challenger against one side frozen at one checkpoint (or against the scripted blocker);
+    cached as challenge.json."""
     run_dir = Path(job["run_dir"])
     out = run_dir / "challenge.json"
     if out.exists():
         return json.loads(out.read_text())
     challenger = "defender" if job["frozen"] == "attacker" else "attacker"
-    config, path = policy_config(job["source"], job["checkpoint"], fresh=[challenger])
+    if job["frozen"] == "block":
+        challenger = "attacker"
+        config = run_config_from_dict(apply_overrides(job["base"], job["overrides"]), "reproduce v block")
+        config.learners["defender"] = scripted_like(config.learners["defender"], "block")
+        path = "scripted block"
+    else:
+        config, path = policy_config(job["source"], job["checkpoint"], fresh=[challenger])
     config.seed = job["challenger_seed"]
     config.name = job["label"]
     config.train.progress = "off"
     config.checkpoint.keep_at = []
-    if job.get("challenger_variant", "same") != "same":
-        config.learners[challenger].config.variant = job["challenger_variant"]
+    variant = job.get("challenger_variant", "same")
+    if variant == "same" and job["frozen"] == "block":
+        variant = "wolf"  # a scripted blocker has no variant of its own
+    if variant != "same":
+        config.learners[challenger].config.variant = variant
     summary = challenge(config, job["episodes"], job["eval_episodes"], job["eval_seed"], run_dir=run_dir)
     summary["frozen"] = job["frozen"]
     summary["frozen_checkpoint"] = str(path)
@@ -233,6 +262,24 @@ def run(
                         },
                     )
                 )
+        for episode in protocol.freeze_at:
+            second.append(
+                (
+                    "eval",
+                    {
+                        "label": f"FvL {variant} seed {seed} defender@{episode}",
+                        "matchup": "FvL",
+                        "variant": variant,
+                        "seed": seed,
+                        "freeze": episode,
+                        "run_dir": run_dir,
+                        "checkpoint": episode,
+                        "episodes": protocol.eval_episodes,
+                        "eval_seed": EVAL_SEED,
+                        "out": str(out / "eval" / variant / f"seed{seed}" / f"FvL_{episode}.json"),
+                    },
+                )
+            )
         for matchup in ("LvR", "RvL"):
             second.append(
                 (
@@ -250,7 +297,27 @@ def run(
                     },
                 )
             )
+    block_variant = "wolf" if same else protocol.challenger_variant
     for seed in seeds:
+        second.append(
+            (
+                "challenge",
+                {
+                    "label": f"challenge block seed {seed} by {block_variant}",
+                    "variant": None,
+                    "seed": seed,
+                    "frozen": "block",
+                    "base": base,
+                    "overrides": [f"seed={seed}"],
+                    "run_dir": str(out / "challenge" / "block" / f"seed{seed}" / f"block_by_{block_variant}"),
+                    "challenger_seed": 1000 + 100 * seed + 50,
+                    "challenger_variant": protocol.challenger_variant,
+                    "episodes": protocol.challenger_episodes,
+                    "eval_episodes": protocol.eval_episodes,
+                    "eval_seed": EVAL_SEED,
+                },
+            )
+        )
         second.append(
             (
                 "eval",
@@ -303,18 +370,31 @@ def summarise(
     """Per variant, mean and std over seeds of every matchup (the attacker's discounted reward)."""
     key = "discounted/attacker/mean"
     per: dict[str, dict[str, dict[int, list[float]]]] = {}
-    rvr = []
+    rvr, block = [], []
+    # (variant, seed, freeze point) -> the defender's challenger's and feint's results there.
+    worst: dict[tuple[str, int, int], dict[str, float]] = {}
     for (kind, job), result in zip(second, results, strict=True):
         if kind == "eval" and job["matchup"] == "RvR":
             rvr.append(result[key])
             continue
+        if kind == "challenge" and job["frozen"] == "block":
+            block.append(result[key])
+            continue
         name = job["matchup"] if kind == "eval" else f"challenger_v_{job['frozen']}"
+        if name in ("FvL", "challenger_v_defender"):
+            worst.setdefault((job["variant"], job["seed"], job["freeze"]), {})[name] = result[key]
         per.setdefault(job["variant"], {}).setdefault(name, {}).setdefault(job["seed"], []).append(result[key])
+    # Exploitability: at each freeze point the better of the challenger and the scripted fake.
+    for (variant, seed, _), pair in worst.items():
+        if len(pair) == 2:
+            per[variant].setdefault("exploit_defender", {}).setdefault(seed, []).append(max(pair.values()))
     summary: dict[str, Any] = {"RvR": _mean_std(rvr), "variants": {}}
+    if block:
+        summary["challenger_v_block"] = _mean_std(block)
     for variant, matchups in per.items():
         entry = {}
         for name, by_seed in matchups.items():
-            # Challengers: the mean over the freeze points is the seed's worst case.
+            # Challengers, feint and exploitability: the mean over the freeze points is the seed's figure.
             entry[name] = _mean_std([float(np.mean(v)) for v in by_seed.values()])
         summary["variants"][variant] = entry
     for job, share in zip(train_jobs, shares, strict=True):
@@ -355,6 +435,18 @@ def markdown_table(summary: dict[str, Any]) -> str:
             f"| {variant} | {cell(entry.get('LvR'))} | {cell(entry.get('RvL'))} | "
             f"{cell(entry.get('challenger_v_defender'))} | {cell(entry.get('challenger_v_attacker'))} |"
         )
+    lines += [
+        "",
+        "Exploitability of the learned defenders (frozen at the same freeze points): the scripted latency fake "
+        "(`feint`) against them, and per freeze point the better of their challenger and `feint`. For "
+        "reference, the same challenger against the scripted `block` defender: "
+        f"{cell(summary.get('challenger_v_block'))}.",
+        "",
+        "| variant | feint v learned defender | exploitability: max(challenger, feint) |",
+        "|---|---|---|",
+    ]
+    for variant, entry in summary["variants"].items():
+        lines.append(f"| {variant} | {cell(entry.get('FvL'))} | {cell(entry.get('exploit_defender'))} |")
     lines += [
         "",
         "Share of actor updates that used the winning rate delta_win during self-play (paper, WoLF: attacker "
