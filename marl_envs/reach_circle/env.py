@@ -56,7 +56,9 @@ class ReachCircleEnv(ParallelEnv):
     it. Neither learner drives wheels: each names a target point, and a navigation module below it
     (speed- and acceleration-limited, with obstacle avoidance) drives the robot there for the 0.1 s
     decision period. The control loop has 0.1 s latency, realised here as each agent seeing its own
-    state exactly and its opponent's state as it was 0.1 s ago, which is what makes faking possible.
+    state exactly and its opponent's state as it was 0.1 s ago; the navigation, too, steers around the
+    opponent where the robot sees it. That is what makes faking possible: an attacker that changes
+    direction suddenly beats a blocker with latency, never without.
 
     ## Action Space
 
