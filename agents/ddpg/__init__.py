@@ -3,7 +3,9 @@
 The registry's entry point (``learners.<name>.type: ddpg`` in a run config): :class:`Config` and
 :func:`build`. Modules: :mod:`~agents.ddpg.networks` (actor and critic), :mod:`~agents.ddpg.replay`
 (the replay buffer), :mod:`~agents.ddpg.actions` (the map onto the action Box and exploration),
-:mod:`~agents.ddpg.update` (one mini-batch update), :mod:`~agents.ddpg.learner` (the learner),
+:mod:`~agents.ddpg.update` (one mini-batch update, with TD3's corrections as options),
+:mod:`~agents.ddpg.nstep` (n-step returns over semi-Markov transitions), :mod:`~agents.ddpg.prioritized`
+(proportional prioritized replay on a sum-tree), :mod:`~agents.ddpg.learner` (the learner),
 :mod:`~agents.ddpg.validation` (the free-kick paper's validation protocol, ``marl validate``) and
 :mod:`~agents.ddpg.reproduce` (``marl reproduce ddpg``). The algorithm and every parameter are described
 in ``docs/agents/ddpg.md``; results in ``docs/results/ddpg.md``.

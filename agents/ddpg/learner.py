@@ -12,6 +12,12 @@ What makes a run IL or JAL is the run config's mapping, not this class:
 
 Both learn off-line from a replay buffer: every ``observe`` stores a transition, and updates run on the
 configured schedule (the paper's: one mini-batch of 4000 after each episode).
+
+Options beyond the paper, all off by default (the defaults compute exactly what the paper's DDPG did):
+n-step returns over the semi-Markov transitions (:mod:`agents.ddpg.nstep`), TD3's twin critics,
+target-policy smoothing and delayed actor updates (:mod:`agents.ddpg.update`), proportional prioritized
+replay (:mod:`agents.ddpg.prioritized`) and updates in proportion to the transitions collected
+(``updates_per_transition``). ``docs/agents/ddpg.md`` documents each.
 """
 
 from __future__ import annotations
@@ -31,6 +37,8 @@ from agents.base import Learner, LearnerSpec, Stats, Transition, generator_state
 from agents.config import param
 from agents.ddpg.actions import BoxScaling, make_exploration
 from agents.ddpg.networks import MLP
+from agents.ddpg.nstep import NStepWindows
+from agents.ddpg.prioritized import PrioritizedSampler
 from agents.ddpg.replay import ReplayBuffer
 from agents.ddpg.update import DDPGUpdate
 
@@ -57,6 +65,18 @@ class Config:
     gaussian_sigma: float = param(0.1, low=0.0)  # gaussian: noise standard deviation, in Box widths
     update_impl: Literal["fused", "autograd"] = "fused"  # hand-written passes (fast) or the autograd reference
     torch_threads: int = param(1, low=0)  # torch.set_num_threads at build (process-wide); 0: leave it
+    # -- options beyond the paper (docs/agents/ddpg.md, "Options"); the defaults are the paper's DDPG --
+    n_step: int = param(1, low=1)  # transitions summed into one target (per agent), gamma ** their durations
+    twin_critics: bool = False  # TD3: two critics, the target from the smaller target critic
+    target_noise: float = param(0.0, low=0.0)  # TD3 smoothing: std of the target action's noise, Box widths; 0: off
+    target_noise_clip: float = param(0.25, low=0.0)  # TD3 smoothing: the noise is clipped to +-this, Box widths
+    policy_delay: int = param(1, low=1)  # TD3: actor and target updates every this many critic updates
+    prioritized: bool = False  # proportional prioritized replay (sum-tree) instead of uniform draws
+    priority_alpha: float = param(0.6, low=0.0, high=1.0)  # prioritized: P(i) ~ p_i ** alpha (0: uniform)
+    priority_beta: float = param(0.4, low=0.0, high=1.0)  # prioritized: importance-weight exponent at the start
+    priority_beta_updates: int = param(0, low=0)  # prioritized: updates over which beta rises to 1; 0: constant
+    priority_eps: float = param(1e-6, low=0.0)  # prioritized: p_i = |TD error| + priority_eps (> 0)
+    updates_per_transition: float = param(0.0, low=0.0)  # extra updates after each episode per transition it had
 
     def validate(self) -> None:
         """Cross-field and direct-construction checks (the run config checks types and ranges first)."""
@@ -68,18 +88,22 @@ class Config:
         ranges = {
             "gamma": (0.0, 1.0), "tau": (0.0, 1.0), "epsilon": (0.0, 1.0), "actor_lr": (0.0, None),
             "critic_lr": (0.0, None), "macro_noise": (0.0, None), "gaussian_sigma": (0.0, None),
+            "target_noise": (0.0, None), "target_noise_clip": (0.0, None), "priority_alpha": (0.0, 1.0),
+            "priority_beta": (0.0, 1.0), "priority_eps": (0.0, None), "updates_per_transition": (0.0, None),
         }  # fmt: skip
         for name, (low, high) in ranges.items():
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
                 raise TypeError(f"{name} must be a finite number, got {value!r}")
             if value < low or (high is not None and value > high):
-                raise ValueError(f"{name} must be in [{low:g}, {high if high is not None else 'inf'}], got {value!r}")
+                top = "inf" if high is None else f"{high:g}"
+                raise ValueError(f"{name} must be in [{low:g}, {top}], got {value!r}")
         if self.tau == 0.0:
             raise ValueError("tau must be positive (tau = 0 never moves the target networks)")
         minimums = {
             "buffer_size": 1, "batch_size": 1, "learning_starts": 0, "updates_per_episode": 0,
-            "updates_per_step": 0, "macro_selectors": 2, "torch_threads": 0,
+            "updates_per_step": 0, "macro_selectors": 2, "torch_threads": 0, "n_step": 1, "policy_delay": 1,
+            "priority_beta_updates": 0,
         }  # fmt: skip
         for name, minimum in minimums.items():
             value = getattr(self, name)
@@ -89,6 +113,23 @@ class Config:
             choices = typing.get_args(typing.get_type_hints(Config)[name])
             if getattr(self, name) not in choices:
                 raise ValueError(f"{name} must be one of {list(choices)}, got {getattr(self, name)!r}")
+        for name in ("twin_critics", "prioritized"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"{name} must be true or false, got {getattr(self, name)!r}")
+        # Combinations that cannot do what they say (each error names the key to change).
+        if self.learning_starts > self.buffer_size:
+            raise ValueError(
+                f"learning_starts ({self.learning_starts}) must not exceed buffer_size ({self.buffer_size}): "
+                "the buffer would never hold enough transitions to start updating"
+            )
+        if self.n_step > self.buffer_size:
+            raise ValueError(f"n_step ({self.n_step}) must not exceed buffer_size ({self.buffer_size})")
+        if self.target_noise > 0.0 and self.target_noise_clip == 0.0:
+            raise ValueError("target_noise_clip must be positive when target_noise > 0 (a zero clip removes the noise)")
+        if self.prioritized and self.priority_eps == 0.0:
+            raise ValueError(
+                "priority_eps must be positive with prioritized replay (a row of zero error is never drawn)"
+            )
 
 
 class DDPGLearner(Learner):
@@ -131,7 +172,29 @@ class DDPGLearner(Learner):
         self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr, fused=True)
         self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr, fused=True)
 
+        # Twin critic: drawn after the paper's four networks, so they start as they always did.
+        self.critic2 = self.target_critic2 = self.critic2_optimizer = None
+        if config.twin_critics:
+            self.critic2 = MLP(self.obs_size + self.action_size, 1, hidden, "linear", init_rng)
+            self.target_critic2 = copy.deepcopy(self.critic2).requires_grad_(False)
+            self.critic2_optimizer = torch.optim.Adam(self.critic2.parameters(), lr=config.critic_lr, fused=True)
+        # Target smoothing draws its noise from its own seeded torch generator (nothing else touches it).
+        self.noise_rng = None
+        if config.target_noise > 0.0:
+            noise_seed = np.random.SeedSequence(spec.seed.entropy, spawn_key=(*spec.seed.spawn_key, 3))
+            self.noise_rng = torch.Generator().manual_seed(int(noise_seed.generate_state(1, np.uint64)[0]))
+
         self.buffer = ReplayBuffer(config.buffer_size, self.obs_size, self.action_size)
+        self.sampler = None
+        if config.prioritized:
+            self.sampler = PrioritizedSampler(
+                config.buffer_size,
+                config.priority_alpha,
+                config.priority_beta,
+                config.priority_beta_updates,
+                config.priority_eps,
+            )
+        self.nstep = NStepWindows(config.n_step, self.gamma, self._store) if config.n_step > 1 else None
         self.update = DDPGUpdate(
             self.actor,
             self.critic,
@@ -144,6 +207,12 @@ class DDPGLearner(Learner):
             tau=config.tau,
             batch_size=config.batch_size,
             impl=config.update_impl,
+            critic2=self.critic2,
+            target_critic2=self.target_critic2,
+            critic2_optimizer=self.critic2_optimizer,
+            target_noise=config.target_noise,
+            target_noise_clip=config.target_noise_clip,
+            noise_generator=self.noise_rng,
         )
         blocks = len(spec.joint_members) if spec.joint_members else 1
         self.exploration = make_exploration(
@@ -156,8 +225,9 @@ class DDPGLearner(Learner):
             blocks=blocks,
         )
         self.agents = tuple(spec.agents)
-        self.updates = 0  # mini-batch updates done
+        self.updates = 0  # mini-batch updates done (critic updates; the actor steps on every policy_delay-th)
         self.transitions = 0  # transitions observed (also those overwritten in the buffer)
+        self.update_credit = 0.0  # updates_per_transition: updates earned and not yet done (a fraction)
 
     # -- acting -------------------------------------------------------------------------------------
     def act(self, agent: str, obs: Any, explore: bool = True) -> np.ndarray:
@@ -172,34 +242,115 @@ class DDPGLearner(Learner):
 
     # -- learning -----------------------------------------------------------------------------------
     def observe(self, transition: Transition) -> Stats:
-        self.buffer.add(
-            np.asarray(transition.obs, dtype=np.float32).reshape(-1),
-            self.scaling.to_unit(transition.action),
-            transition.reward,
-            np.asarray(transition.next_obs, dtype=np.float32).reshape(-1),
-            transition.elapsed,
-            transition.terminated,
-            transition.truncated,
-        )
+        if self.nstep is None and self.sampler is None:  # the paper's path, as short as it can be
+            self.buffer.add(
+                np.asarray(transition.obs, dtype=np.float32).reshape(-1),
+                self.scaling.to_unit(transition.action),
+                transition.reward,
+                np.asarray(transition.next_obs, dtype=np.float32).reshape(-1),
+                transition.elapsed,
+                transition.terminated,
+                transition.truncated,
+            )
+        elif self.nstep is None:
+            self._store(
+                np.asarray(transition.obs, dtype=np.float32).reshape(-1),
+                self.scaling.to_unit(transition.action),
+                transition.reward,
+                np.asarray(transition.next_obs, dtype=np.float32).reshape(-1),
+                transition.elapsed,
+                transition.terminated,
+                transition.truncated,
+            )
+        else:
+            # The window keeps the arrays past this env step, so they are copies (np.array, not asarray).
+            row = (
+                np.array(transition.obs, dtype=np.float32).reshape(-1),
+                self.scaling.to_unit(transition.action),
+                float(transition.reward),
+                np.array(transition.next_obs, dtype=np.float32).reshape(-1),
+                float(transition.elapsed),
+                bool(transition.terminated),
+                bool(transition.truncated),
+            )
+            self.nstep.push(transition.agent, row)
         self.transitions += 1
+        if self.config.updates_per_transition:
+            self.update_credit += self.config.updates_per_transition
         return {}
+
+    def _store(
+        self,
+        obs: np.ndarray,
+        action: np.ndarray,
+        reward: float,
+        next_obs: np.ndarray,
+        elapsed: float,
+        terminated: bool,
+        truncated: bool,
+    ) -> None:
+        """One (n-step) transition into the buffer, and its row into the priorities."""
+        row = self.buffer.position
+        self.buffer.add(obs, action, reward, next_obs, elapsed, terminated, truncated)
+        if self.sampler is not None:
+            self.sampler.added(row)
+
+    def start_episode(self, agents: typing.Sequence[str]) -> None:
+        if self.nstep is not None:
+            # The trainer ends every episode with a done transition, which closes the windows; an episode
+            # cut off without one (an interrupted play) leaves its windows to bootstrap where they stand.
+            self.nstep.flush()
 
     def end_step(self) -> Stats:
         return self._train(self.config.updates_per_step)
 
     def end_episode(self) -> Stats:
-        return self._train(self.config.updates_per_episode)
+        if self.nstep is not None:
+            self.nstep.flush()
+        count = self.config.updates_per_episode
+        if self.config.updates_per_transition:
+            if len(self.buffer) < max(self.config.learning_starts, 1):
+                self.update_credit = 0.0  # no backlog of updates while the buffer fills
+            else:
+                extra = int(self.update_credit)
+                self.update_credit -= extra
+                count += extra
+        return self._train(count)
 
     def _train(self, count: int) -> Stats:
         if count == 0 or len(self.buffer) < max(self.config.learning_starts, 1):
             return {}
+        config = self.config
+        if self.sampler is None and config.policy_delay == 1:  # the paper's path
+            critic_loss = actor_q = 0.0
+            for _ in range(count):
+                result = self.update(self.buffer.sample_indices(self.replay_rng, config.batch_size))
+                critic_loss += result.critic_loss
+                actor_q += result.actor_q
+            self.updates += count
+            return {"critic_loss": critic_loss / count, "actor_q": actor_q / count, "updates": float(self.updates)}
         critic_loss = actor_q = 0.0
+        actor_steps = 0
         for _ in range(count):
-            result = self.update(self.buffer.sample_indices(self.replay_rng, self.config.batch_size))
+            weights = None
+            if self.sampler is None:
+                indices = self.buffer.sample_indices(self.replay_rng, config.batch_size)
+            else:
+                size = len(self.buffer)
+                indices, weights = self.sampler.sample(self.replay_rng, size, config.batch_size, self.updates)
+            self.updates += 1
+            actor_step = self.updates % config.policy_delay == 0
+            result = self.update(indices, weights, actor_step)
+            if self.sampler is not None:
+                self.sampler.update(indices, result.td_error)
             critic_loss += result.critic_loss
-            actor_q += result.actor_q
-        self.updates += count
-        return {"critic_loss": critic_loss / count, "actor_q": actor_q / count, "updates": float(self.updates)}
+            if actor_step:
+                actor_q += result.actor_q
+                actor_steps += 1
+        stats = {"critic_loss": critic_loss / count, "updates": float(self.updates)}
+        if actor_steps:
+            stats["actor_q"] = actor_q / actor_steps
+        return stats
 
     # -- state ----------------------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
@@ -209,7 +360,7 @@ class DDPGLearner(Learner):
             name: {key: value.clone() for key, value in getattr(self, name).state_dict().items()}
             for name in ("actor", "critic", "target_actor", "target_critic")
         }
-        return {
+        state = {
             **networks,
             "actor_optimizer": copy.deepcopy(self.actor_optimizer.state_dict()),
             "critic_optimizer": copy.deepcopy(self.critic_optimizer.state_dict()),
@@ -219,6 +370,20 @@ class DDPGLearner(Learner):
             "updates": self.updates,
             "transitions": self.transitions,
         }
+        # The options' state only where they are on: a default learner's state is what it always was.
+        if self.critic2 is not None:
+            for name in ("critic2", "target_critic2"):
+                state[name] = {key: value.clone() for key, value in getattr(self, name).state_dict().items()}
+            state["critic2_optimizer"] = copy.deepcopy(self.critic2_optimizer.state_dict())
+        if self.noise_rng is not None:
+            state["noise_rng"] = self.noise_rng.get_state()
+        if self.sampler is not None:
+            state["priorities"] = self.sampler.state_dict(len(self.buffer))
+        if self.nstep is not None:
+            state["nstep_windows"] = self.nstep.state_dict()
+        if self.config.updates_per_transition:
+            state["update_credit"] = self.update_credit
+        return state
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         for name in ("actor", "critic", "target_actor", "target_critic"):
@@ -233,6 +398,23 @@ class DDPGLearner(Learner):
         restore_generator(self.explore_rng, state["explore_rng"])
         restore_generator(self.replay_rng, state["replay_rng"])
         self.updates, self.transitions = int(state["updates"]), int(state["transitions"])
+        try:
+            if self.critic2 is not None:
+                for name in ("critic2", "target_critic2"):
+                    getattr(self, name).load_state_dict(state[name])
+                self.critic2_optimizer.load_state_dict(copy.deepcopy(state["critic2_optimizer"]))
+            if self.noise_rng is not None:
+                self.noise_rng.set_state(torch.as_tensor(state["noise_rng"], dtype=torch.uint8))
+            if self.sampler is not None:
+                self.sampler.load_state_dict(state["priorities"])
+            if self.nstep is not None:
+                self.nstep.load_state_dict(state["nstep_windows"])
+            if self.config.updates_per_transition:
+                self.update_credit = float(state["update_credit"])
+        except KeyError as err:
+            raise ValueError(f"learner {self.name!r}: the state has no {err} (saved with other options?)") from err
+        except RuntimeError as err:
+            raise ValueError(f"learner {self.name!r}: the twin critic's weights do not fit this config: {err}") from err
 
 
 def build(spec: LearnerSpec, config: Config) -> DDPGLearner:

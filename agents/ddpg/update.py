@@ -19,10 +19,25 @@ Two implementations compute the same thing (``Config.update_impl``):
   actor's gradient taken only through the critic's action columns. On one core and a batch of 4000 it
   spends its time in the matrix products themselves; see ``docs/agents/ddpg.md`` for the measured speed.
   ``tests/test_ddpg_update.py`` checks that both give the same networks after an update.
+
+Options (all off by default, which is the paper's DDPG above, computed exactly as before):
+
+- **twin critics** (TD3, Fujimoto et al. 2018): a second critic and its target, trained on the same
+  target, which uses ``min(Q'_1, Q'_2)``; the actor follows the first critic;
+- **target-policy smoothing** (TD3): the target action is ``clip(pi'(s') + clip(N(0, sigma), -c, c), 0, 1)``
+  in actor units (the unit cube is the action Box), the noise drawn from the update's own torch generator;
+- **delayed actor updates** (TD3): a call with ``actor_step=False`` does only the critic step(s); the actor
+  step and the soft target updates happen on the calls with ``actor_step=True`` (the learner makes every
+  ``policy_delay``-th one so);
+- **importance weights** (prioritized replay): ``weights`` scale each row's squared error in the critic's
+  loss (``mean(w * (Q - y) ** 2)``), and the result carries the first critic's ``|Q - y|`` for the new
+  priorities. The actor's objective stays the unweighted batch mean, as in TD3 with prioritized replay
+  (the weights correct the critic's regression target, not the policy gradient).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import torch
@@ -36,10 +51,16 @@ UPDATE_IMPLS = ("fused", "autograd")
 
 @dataclass(frozen=True)
 class UpdateResult:
-    """What one update measured (before its own steps): the critic's loss and the actor's mean Q."""
+    """What one update measured (before its own steps): the critic's loss and the actor's mean Q.
+
+    ``critic_loss`` is the (weighted) mean squared TD error, averaged over both critics when there are
+    two; ``actor_q`` is NaN on a call without an actor step; ``td_error`` (``|Q_1 - y|`` per row) is set
+    only when the call was given importance weights.
+    """
 
     critic_loss: float
     actor_q: float
+    td_error: torch.Tensor | None = None
 
 
 class DDPGUpdate:
@@ -59,15 +80,40 @@ class DDPGUpdate:
         tau: float,
         batch_size: int,
         impl: str = "fused",
+        critic2: MLP | None = None,
+        target_critic2: MLP | None = None,
+        critic2_optimizer: torch.optim.Optimizer | None = None,
+        target_noise: float = 0.0,
+        target_noise_clip: float = 0.0,
+        noise_generator: torch.Generator | None = None,
     ) -> None:
+        """``critic2``, ``target_critic2`` and ``critic2_optimizer`` (all or none): twin critics.
+
+        ``target_noise > 0`` (a standard deviation in actor units, clipped to ``+-target_noise_clip``)
+        turns on target-policy smoothing, drawn from ``noise_generator``.
+        """
         if impl not in UPDATE_IMPLS:
             raise ValueError(f"update_impl must be one of {UPDATE_IMPLS}, got {impl!r}")
+        twin = (critic2, target_critic2, critic2_optimizer)
+        if any(x is None for x in twin) and any(x is not None for x in twin):
+            raise ValueError("twin critics need critic2, target_critic2 and critic2_optimizer together")
+        if target_noise > 0.0 and noise_generator is None:
+            raise ValueError("target-policy smoothing (target_noise > 0) needs a noise_generator")
         self.actor, self.critic, self.target_actor, self.target_critic = actor, critic, target_actor, target_critic
         self.actor_optimizer, self.critic_optimizer = actor_optimizer, critic_optimizer
         self.buffer, self.gamma, self.tau, self.batch_size, self.impl = buffer, gamma, tau, batch_size, impl
+        self.critic2, self.target_critic2, self.critic2_optimizer = twin
+        self.target_noise, self.target_noise_clip = float(target_noise), float(target_noise_clip)
+        self.noise_generator = noise_generator
+        # The second critic goes last in both lists, so the soft update of the others is the same call.
         self.sources = [*actor.parameters(), *critic.parameters()]
         self.targets = [*target_actor.parameters(), *target_critic.parameters()]
-        for network in (actor, critic):
+        networks = [actor, critic]
+        if critic2 is not None:
+            self.sources += list(critic2.parameters())
+            self.targets += list(target_critic2.parameters())
+            networks.append(critic2)
+        for network in networks:
             network.zero_grads_allocated()
         width = buffer.obs_size + buffer.action_size
         # Workspaces reused by every fused update (the batch, the critic's assembled input, dQ/dQ).
@@ -81,14 +127,28 @@ class DDPGUpdate:
             "target_actor": target_actor.workspace(batch_size),
             "target_critic": target_critic.workspace(batch_size),
         }
+        if critic2 is not None:
+            self.work["critic2"] = critic2.workspace(batch_size)
+            self.work["target_critic2"] = target_critic2.workspace(batch_size)
+        self.noise = torch.empty((batch_size, buffer.action_size), dtype=torch.float32) if target_noise > 0 else None
 
-    def __call__(self, indices: torch.Tensor) -> UpdateResult:
-        """One update on the buffer rows ``indices`` (``batch_size`` of them)."""
+    def __call__(
+        self, indices: torch.Tensor, weights: torch.Tensor | None = None, actor_step: bool = True
+    ) -> UpdateResult:
+        """One update on the buffer rows ``indices`` (``batch_size`` of them).
+
+        ``weights``: per-row importance weights of the critic's loss (prioritized replay). Without
+        ``actor_step`` only the critic(s) step; the actor and the soft target updates wait (TD3's delay).
+        """
         if indices.shape != (self.batch_size,):
             raise ValueError(f"update needs {self.batch_size} row indices, got shape {tuple(indices.shape)}")
+        if weights is not None and weights.shape != (self.batch_size,):
+            raise ValueError(f"update needs {self.batch_size} weights, got shape {tuple(weights.shape)}")
         batch = self.buffer.gather(indices, out=self.batch)
-        result = self._fused(batch) if self.impl == "fused" else self._autograd(batch)
-        soft_update(self.targets, self.sources, self.tau)
+        update = self._fused if self.impl == "fused" else self._autograd
+        result = update(batch, weights, actor_step)
+        if actor_step:
+            soft_update(self.targets, self.sources, self.tau)
         return result
 
     # -- the columns of a sampled batch ----------------------------------------------------------
@@ -107,17 +167,53 @@ class DDPGUpdate:
         # r + gamma^elapsed * (1 - terminated) * Q'(s', pi'(s'))
         return torch.pow(self.gamma, elapsed).mul_(1.0 - terminated).mul_(q_next).add_(reward)
 
+    def _smooth_(self, next_action: torch.Tensor) -> torch.Tensor:
+        """Target-policy smoothing in place: clipped Gaussian noise, then back into the unit cube."""
+        if self.noise is None:
+            return next_action
+        noise = torch.randn(self.noise.shape, generator=self.noise_generator, out=self.noise)
+        clip = self.target_noise_clip
+        return next_action.add_(noise.mul_(self.target_noise).clamp_(-clip, clip)).clamp_(0.0, 1.0)
+
+    def _loss_and_grad(self, error: torch.Tensor, weights: torch.Tensor | None) -> tuple[float, torch.Tensor]:
+        """The (weighted) mean squared error and its gradient w.r.t. Q, in place of ``error``."""
+        if weights is None:
+            loss = float(error.square().mean())
+            # d mean(err^2) / dQ = 2 err / B
+            return loss, error.mul_(2.0 / self.batch_size).unsqueeze(1)
+        loss = float(error.square().mul_(weights).mean())
+        return loss, error.mul_(weights).mul_(2.0 / self.batch_size).unsqueeze(1)
+
     # -- reference implementation -----------------------------------------------------------------
-    def _autograd(self, batch: torch.Tensor) -> UpdateResult:
+    def _autograd(self, batch: torch.Tensor, weights: torch.Tensor | None, actor_step: bool) -> UpdateResult:
         obs, obs_action, next_obs, reward, elapsed, terminated = self._columns(batch)
         with torch.no_grad():
-            next_action = self.target_actor(next_obs)
-            q_next = self.target_critic(torch.cat([next_obs, next_action], dim=1)).squeeze(1)
+            next_action = self._smooth_(self.target_actor(next_obs))
+            next_input = torch.cat([next_obs, next_action], dim=1)
+            q_next = self.target_critic(next_input).squeeze(1)
+            if self.critic2 is not None:
+                q_next = torch.minimum(q_next, self.target_critic2(next_input).squeeze(1))
             target = self._target(q_next, reward, elapsed, terminated)
-        critic_loss = F.mse_loss(self.critic(obs_action).squeeze(1), target)
-        self.critic_optimizer.zero_grad(set_to_none=False)
-        critic_loss.backward()
-        self.critic_optimizer.step()
+        td_error = None
+        losses = []
+        critics = [(self.critic, self.critic_optimizer)]
+        if self.critic2 is not None:
+            critics.append((self.critic2, self.critic2_optimizer))
+        for critic, optimizer in critics:
+            q = critic(obs_action).squeeze(1)
+            if weights is None:
+                critic_loss = F.mse_loss(q, target)
+            else:
+                critic_loss = (weights * (q - target).square()).mean()
+                if td_error is None:
+                    td_error = (q - target).detach().abs()
+            optimizer.zero_grad(set_to_none=False)
+            critic_loss.backward()
+            optimizer.step()
+            losses.append(float(critic_loss.detach()))
+        critic_loss = losses[0] if len(losses) == 1 else sum(losses) / len(losses)
+        if not actor_step:
+            return UpdateResult(critic_loss, math.nan, td_error)
 
         self.critic.requires_grad_(False)  # the actor's loss must not touch the critic's gradients
         actor_q = self.critic(torch.cat([obs, self.actor(obs)], dim=1)).mean()
@@ -125,25 +221,37 @@ class DDPGUpdate:
         (-actor_q).backward()
         self.actor_optimizer.step()
         self.critic.requires_grad_(True)
-        return UpdateResult(float(critic_loss.detach()), float(actor_q.detach()))
+        return UpdateResult(critic_loss, float(actor_q.detach()), td_error)
 
     # -- fast implementation ------------------------------------------------------------------------
-    def _fused(self, batch: torch.Tensor) -> UpdateResult:
+    def _fused(self, batch: torch.Tensor, weights: torch.Tensor | None, actor_step: bool) -> UpdateResult:
         obs, obs_action, next_obs, reward, elapsed, terminated = self._columns(batch)
         n_obs = self.buffer.obs_size
         critic_input, work = self.critic_input, self.work
         with torch.no_grad():
             critic_input[:, :n_obs].copy_(next_obs)
             critic_input[:, n_obs:].copy_(self.target_actor.forward_cached(next_obs, work["target_actor"]))
+            self._smooth_(critic_input[:, n_obs:])
             q_next = self.target_critic.forward_cached(critic_input, work["target_critic"]).squeeze(1)
+            if self.critic2 is not None:
+                q_next2 = self.target_critic2.forward_cached(critic_input, work["target_critic2"]).squeeze(1)
+                q_next = torch.minimum(q_next, q_next2)
             target = self._target(q_next, reward, elapsed, terminated)
 
             error = self.critic.forward_cached(obs_action, work["critic"]).squeeze(1).sub_(target)
-            critic_loss = float(error.square().mean())
-            # d mean(err^2) / dQ = 2 err / B
-            grad_q = error.mul_(2.0 / self.batch_size).unsqueeze(1)
+            td_error = error.abs() if weights is not None else None
+            critic_loss, grad_q = self._loss_and_grad(error, weights)
             self.critic.backward(obs_action, work["critic"], grad_q, write_grads=True)
         self.critic_optimizer.step()
+        if self.critic2 is not None:
+            with torch.no_grad():
+                error = self.critic2.forward_cached(obs_action, work["critic2"]).squeeze(1).sub_(target)
+                loss2, grad_q = self._loss_and_grad(error, weights)
+                self.critic2.backward(obs_action, work["critic2"], grad_q, write_grads=True)
+            self.critic2_optimizer.step()
+            critic_loss = (critic_loss + loss2) / 2
+        if not actor_step:
+            return UpdateResult(critic_loss, math.nan, td_error)
 
         with torch.no_grad():
             action = self.actor.forward_cached(obs, work["actor"])
@@ -157,4 +265,4 @@ class DDPGUpdate:
             grad_logits = grad_action.mul_(action).mul_(1.0 - action)
             self.actor.backward(obs, work["actor"], grad_logits, write_grads=True)
         self.actor_optimizer.step()
-        return UpdateResult(critic_loss, actor_q)
+        return UpdateResult(critic_loss, actor_q, td_error)
