@@ -1,0 +1,61 @@
+# DDPG joint-action learner (JAL) on the 2 versus 2 free kick: configs/free_kick/ddpg_jal.yaml
+# (the paper's Table 1: its mapping, rewards, networks and exploration) with the options of
+# docs/agents/ddpg.md ("Options beyond the paper") judged most likely to find the first goals
+# sooner (issue 14), on a 50 000-episode budget:
+# - n_step: 3: the goal's +20 reaches the decisions three macro actions before it in one update
+#   instead of three (with gamma 0.9 and kicks of 5 steps a window spans up to 15 of the 20 s);
+# - TD3's twin critics, target smoothing (0.1 Box widths, clipped to 0.25: TD3's 0.2 / 0.5 on a
+#   [-1, 1] action) and delayed actor updates (every 2nd critic update): less overestimation from the
+#   shaped distance rewards;
+# - prioritized replay (alpha 0.6, beta 0.4 -> 1 over the run's 200 000 updates): the rare transitions
+#   with large TD errors (a pass received, a shot on goal) are replayed more often;
+# - 4 mini-batches of 1024 per episode instead of 1 of 4000: the same number of replayed rows
+#   (4096 against 4000) but 4 critic and 2 actor steps per episode instead of 1 and 1.
+# Validation is the paper's protocol, unchanged: every 200 episodes, 50 seeded episodes, exploration off.
+name: ddpg_jal_efficient_free_kick
+seed: 0
+env:
+  id: free_kick
+  kwargs:
+    reward_mode: team
+learners:
+  team:
+    type: ddpg
+    agents: [attacker_0, attacker_1]
+    joint: true
+    joint_observation: first
+    team_reward: mean  # every attacker receives the same team reward: the mean is that reward
+    config:
+      hidden_sizes: [64, 48, 32]
+      gamma: 0.9
+      time_unit: steps
+      actor_lr: 0.001
+      critic_lr: 0.001
+      tau: 0.01
+      buffer_size: 100000
+      batch_size: 1024
+      learning_starts: 4000
+      updates_per_episode: 4
+      updates_per_step: 0
+      exploration: macro_epsilon
+      epsilon: 0.5
+      macro_selectors: 2
+      macro_noise: 0.05
+      n_step: 3
+      twin_critics: true
+      target_noise: 0.1
+      target_noise_clip: 0.25
+      policy_delay: 2
+      prioritized: true
+      priority_alpha: 0.6
+      priority_beta: 0.4
+      priority_beta_updates: 200000
+      priority_eps: 1.0e-6
+train:
+  episodes: 50000
+eval:
+  every: 200
+  episodes: 50
+  seed: 1000000
+checkpoint:
+  every: 10000
