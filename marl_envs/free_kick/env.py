@@ -26,6 +26,7 @@ from marl_envs.core.pymunk_fast import (
     set_velocity,
     step,
 )
+from marl_envs.core.replay import ReplayCopy
 from marl_envs.core.soccer_field import GOAL, OUT, HalfField
 from marl_envs.core.walker import WalkingRobot, clamp_position, push_apart, push_out_of_disc
 from marl_envs.core.world import make_space
@@ -147,7 +148,7 @@ class _BallContacts:
         self.count -= 1
 
 
-class FreeKickEnv(ParallelEnv):
+class FreeKickEnv(ReplayCopy, ParallelEnv):
     """## Description
 
     The 2 versus 2 offensive free kick of the RoboCup Standard Platform League, as a cooperative
@@ -369,6 +370,7 @@ class FreeKickEnv(ParallelEnv):
         render_fps: float | None = None,
         trace_hz: float | None = None,
     ) -> None:
+        self._remember_construction(locals())  # for copies and pickling (see marl_envs.core.replay)
         self.reward_mode = validation.check_choice("reward_mode", reward_mode, REWARD_MODES)
         self.credit = validation.check_choice("credit", credit, CREDITS)
         self.goal_reward = validation.check_number("goal_reward", goal_reward)
@@ -533,6 +535,7 @@ class FreeKickEnv(ParallelEnv):
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
         if seed is not None:
             self.np_random, _ = seeding.np_random(seed)
+        self._remember_reset(options)
         rng = self.np_random
         beta = float(rng.uniform(*self.kicker_angle_range))
         receiver_x = float(rng.uniform(*self.receiver_x_range))
@@ -720,6 +723,7 @@ class FreeKickEnv(ParallelEnv):
         }
         if done:
             self.agents = []
+        self._remember_step(actions)
         if self.render_mode == "human":
             self._show_step()
         return observations, rewards_out, terminations, truncations, infos

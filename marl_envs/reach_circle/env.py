@@ -16,6 +16,7 @@ from marl_envs.core import pymunk_fast, validation
 from marl_envs.core.geometry import Field
 from marl_envs.core.latency import DelayLine
 from marl_envs.core.motion import HolonomicNavigator
+from marl_envs.core.replay import ReplayCopy
 from marl_envs.core.world import World
 
 ATTACKER, DEFENDER = "attacker", "defender"
@@ -48,7 +49,7 @@ def action_point(ax: float, ay: float, position: float) -> tuple[float, float]:
     return -1.5 * position * ay, 1.5 * position * ax
 
 
-class ReachCircleEnv(ParallelEnv):
+class ReachCircleEnv(ReplayCopy, ParallelEnv):
     """## Description
 
     Two small-size-league robots on a walled 4.9 m x 3.4 m field. The **attacker** tries to get its
@@ -174,6 +175,7 @@ class ReachCircleEnv(ParallelEnv):
         render_mode: str | None = None,
         render_fps: float | None = None,
     ) -> None:
+        self._remember_construction(locals())  # for copies and pickling (see marl_envs.core.replay)
         if not (isinstance(field_size, tuple | list) and len(field_size) == 2):
             raise ValueError(f"field_size must be (width, height) in metres, got {field_size!r}")
         width = validation.check_positive("field_size[0] (width)", field_size[0])
@@ -271,6 +273,7 @@ class ReachCircleEnv(ParallelEnv):
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
         if seed is not None:
             self.np_random, _ = seeding.np_random(seed)
+        self._remember_reset(options)
         angle = self.np_random.uniform(-math.pi, math.pi)
         radius = self.start_distance + self.circle_radius
         ax, ay = radius * math.cos(angle), radius * math.sin(angle)
@@ -316,6 +319,7 @@ class ReachCircleEnv(ParallelEnv):
         infos = {agent: {"time": self._time, "dt": dt} for agent in agents}
         if reached or truncated:
             self.agents = []
+        self._remember_step(actions)
         if self.render_mode is not None:
             self._record_trails()
             if self.render_mode == "human":
