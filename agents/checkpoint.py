@@ -13,19 +13,32 @@ arrays with their dtype and come back as CPU tensors (torch is imported only the
 learners never need torch. Writing goes to a temporary file in the same directory, is flushed to disk,
 and is renamed over the target: a reader (or a resume after SIGKILL) sees the old file or the new one,
 never half of one.
+
+The module also holds the other file safety of a run directory: :class:`RunLock`, the advisory lock
+(``fcntl.flock`` on ``RUN_DIR/run.lock``) that makes one process at a time its writer;
+:func:`fsync_file`, which the trainer calls on the metrics files before every checkpoint that records
+their sizes; and :func:`remove_stale_temporaries`, which clears the ``.NAME.tmp-PID`` files an atomic
+write leaves behind when it is killed between writing and renaming.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import io
 import json
 import os
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+try:
+    import fcntl
+except ImportError:  # not on a POSIX system: the lock is not available (see RunLock)
+    fcntl = None  # type: ignore[assignment]
 
 MAGIC = b"MARL-CHECKPOINT\n"
 FORMAT_VERSION = 1
@@ -146,6 +159,12 @@ def save(path: str | os.PathLike, state: Mapping[str, Any]) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     data = encode_state(state)
+    return write_atomic(path, data)
+
+
+def write_atomic(path: str | os.PathLike, data: bytes) -> Path:
+    """Write ``data`` to ``path`` through ``.NAME.tmp-PID`` beside it (fsync, rename): old file or new one."""
+    path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     with open(tmp, "wb") as file:
         file.write(data)
@@ -154,6 +173,35 @@ def save(path: str | os.PathLike, state: Mapping[str, Any]) -> Path:
     os.replace(tmp, path)
     _fsync_dir(path.parent)
     return path
+
+
+TEMPORARY = re.compile(r"^\..+\.tmp-\d+$")  # what write_atomic (and the trainer's CSV rewrite) names its temporaries
+
+
+def remove_stale_temporaries(directory: str | os.PathLike) -> list[Path]:
+    """Delete the ``.NAME.tmp-PID`` files in ``directory``; the paths removed.
+
+    Only call this while holding the directory's :class:`RunLock`: then no writer is alive that could
+    still rename one of them, and each is the leftover of a write that was killed half-way.
+    """
+    directory = Path(directory)
+    if not directory.is_dir():
+        return []
+    removed = []
+    for path in sorted(directory.iterdir()):
+        if TEMPORARY.match(path.name) and path.is_file():
+            path.unlink()
+            removed.append(path)
+    return removed
+
+
+def fsync_file(path: str | os.PathLike) -> None:
+    """Flush a file's data to disk (the file was written and closed by ordinary appends)."""
+    fd = os.open(path, os.O_RDWR)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def load(path: str | os.PathLike) -> dict[str, Any]:
@@ -174,3 +222,79 @@ def _fsync_dir(directory: Path) -> None:
         pass
     finally:
         os.close(fd)
+
+
+# -- one writer per run directory -------------------------------------------------------------------
+LOCK_FILE = "run.lock"
+
+
+class RunLockedError(ValueError):
+    """The run directory is being written by another process (the message names its PID)."""
+
+
+class RunLock:
+    """The advisory write lock of a run directory: ``fcntl.flock`` on ``RUN_DIR/run.lock``.
+
+    Train, resume, challenge and the sweep's workers hold it while they write a run directory; a second
+    writer gets a :class:`RunLockedError` naming the holder's PID (written into the file while it is
+    held). The lock belongs to the open file, so the kernel drops it when the holder dies, ``kill -9``
+    included: a stale lock file never blocks anybody. It is not reentrant: a second ``RunLock`` on the
+    same directory is refused in the same process too. On release the file is emptied but kept
+    (deleting it would let two processes lock two different files of the same name), so an idle run
+    directory's ``run.lock`` is empty and two equal runs leave equal directories. Without ``fcntl`` (not
+    POSIX) the lock does nothing.
+
+    Use it as a context manager, or :meth:`acquire` and :meth:`release`.
+    """
+
+    def __init__(self, run_dir: str | os.PathLike) -> None:
+        self.run_dir = Path(run_dir)
+        self.path = self.run_dir / LOCK_FILE
+        self._fd: int | None = None
+
+    @property
+    def held(self) -> bool:
+        """Whether this object holds the lock now."""
+        return self._fd is not None
+
+    def acquire(self) -> RunLock:
+        """Take the lock (creating the run directory if needed), or raise :class:`RunLockedError`."""
+        if self._fd is not None or fcntl is None:
+            return self
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as err:
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip()
+            os.close(fd)
+            raise RunLockedError(
+                f"run directory {self.run_dir} is being written by another process (PID {holder or 'unknown'}); "
+                "wait for it to finish or stop it (the lock is its open file; it goes when the process does)"
+            ) from err
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        self._fd = fd
+        return self
+
+    def release(self) -> None:
+        """Drop the lock (nothing if not held)."""
+        fd, self._fd = self._fd, None
+        if fd is None:
+            return
+        try:
+            os.ftruncate(fd, 0)  # emptied while still held: nobody reads a PID that no longer writes
+            fcntl.flock(fd, fcntl.LOCK_UN)
+        finally:
+            os.close(fd)
+
+    def __enter__(self) -> RunLock:
+        return self.acquire()
+
+    def __exit__(self, *exc_info: Any) -> None:
+        self.release()
+
+    def __del__(self) -> None:
+        # A forgotten lock goes with its object; the kernel would drop it at exit anyway.
+        with contextlib.suppress(OSError, AttributeError):
+            self.release()

@@ -201,6 +201,36 @@ def dump_yaml(config: Any) -> str:
     return yaml.safe_dump(to_dict(config), sort_keys=False)
 
 
+# Keys that change how a run is shown, not what it computes: a resumed or rerun run may differ in them.
+DISPLAY_KEYS = ("train.progress", "train.progress_interval")
+
+
+def config_differences(a: Any, b: Any, ignore: Sequence[str] = ()) -> list[str]:
+    """The dotted keys whose values differ between two configs (dataclasses or plain mappings), sorted.
+
+    A key present in one and missing in the other differs; ``ignore`` lists keys (and whole subtrees)
+    left out of the comparison.
+    """
+    flat_a = _flatten(to_dict(a) if dataclasses.is_dataclass(a) else a)
+    flat_b = _flatten(to_dict(b) if dataclasses.is_dataclass(b) else b)
+    missing = object()
+
+    def ignored(key: str) -> bool:
+        return any(key == skip or key.startswith(f"{skip}.") for skip in ignore)
+
+    keys = sorted(k for k in set(flat_a) | set(flat_b) if not ignored(k))
+    return [k for k in keys if flat_a.get(k, missing) != flat_b.get(k, missing)]
+
+
+def _flatten(node: Any, prefix: str = "") -> dict[str, Any]:
+    if not isinstance(node, Mapping) or not node:
+        return {prefix: node}
+    out: dict[str, Any] = {}
+    for key, value in node.items():
+        out.update(_flatten(value, _join(prefix, str(key))))
+    return out
+
+
 # -- overrides --------------------------------------------------------------------------------------
 def apply_overrides(raw: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
     """``raw`` with every ``key=value`` of ``overrides`` set (dotted keys, YAML values, ``*`` wildcards)."""

@@ -24,7 +24,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from agents.config import LearnerEntry, RunConfig, load_run_config
+from agents.checkpoint import RunLock
+from agents.config import DISPLAY_KEYS, LearnerEntry, RunConfig, config_differences, load_run_config
 from agents.random_learner import Config as RandomConfig
 from agents.trainer import Runner, Trainer, checkpoint_at, evaluate_runner, latest_checkpoint
 
@@ -122,11 +123,15 @@ def challenge(
     eval_seed: int,
     run_dir: str | Path | None = None,
     progress: bool | None = False,
+    lock: RunLock | None = None,
 ) -> dict[str, Any]:
     """Train the config's non-frozen learners (the challengers) for ``episodes``, then evaluate the pair.
 
     ``run_dir`` (optional) keeps the challenger's training run (metrics, checkpoints, resumable) and
-    gets the evaluation as ``challenge.json`` from the caller.
+    gets the evaluation as ``challenge.json`` from the caller; ``lock``, a held :class:`RunLock` of it,
+    lets the caller keep the directory locked until that file is written too. An existing ``run_dir``
+    is resumed only if it holds this very challenge (up to ``episodes``); another config is refused with
+    the keys that differ, never evaluated as if it were this one.
     """
     challengers = [name for name, entry in config.learners.items() if not entry.frozen]
     if not challengers:
@@ -137,9 +142,16 @@ def challenge(
     config.train.episodes = episodes
     config.eval.every = 0
     if run_dir is not None and (Path(run_dir) / "config.yaml").exists():
-        trainer = Trainer.resume(run_dir, progress=progress)
+        existing = load_run_config(Path(run_dir) / "config.yaml")
+        changed = config_differences(existing, config, ignore=("train.episodes", *DISPLAY_KEYS))
+        if changed:
+            raise ValueError(
+                f"{run_dir} holds another challenge (its config differs in {', '.join(changed)}); choose another "
+                "--out, or remove that directory"
+            )
+        trainer = Trainer.resume(run_dir, episodes=episodes, progress=progress, lock=lock)
     else:
-        trainer = Trainer(config, run_dir, progress=progress)
+        trainer = Trainer(config, run_dir, progress=progress, lock=lock)
     result = trainer.run()
     if result.interrupted:
         raise KeyboardInterrupt

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -26,11 +26,20 @@ def _pyplot():
     return plt
 
 
-def read_metrics(run_dir: str | Path) -> list[dict[str, Any]]:
+def iter_metrics(run_dir: str | Path) -> Iterator[dict[str, Any]]:
+    """The metrics rows of a run directory, streamed from its ``metrics.jsonl`` one line at a time."""
     path = Path(run_dir) / "metrics.jsonl"
     if not path.exists():
         raise FileNotFoundError(f"{run_dir} is not a run directory: it has no metrics.jsonl")
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    with open(path, encoding="utf-8") as file:
+        for line in file:
+            if line.strip():
+                yield json.loads(line)
+
+
+def read_metrics(run_dir: str | Path) -> list[dict[str, Any]]:
+    """Every metrics row of a run directory, as a list (:func:`iter_metrics` to stream them)."""
+    return list(iter_metrics(run_dir))
 
 
 def moving_average(values: Sequence[float], window: int) -> np.ndarray:
@@ -47,23 +56,41 @@ def plot_run(run_dir: str | Path, window: int = 100) -> list[Path]:
     """``plots/learning_curve.png`` (and ``plots/learner_stats.png`` where learners log shares); the paths."""
     plt = _pyplot()
     run_dir = Path(run_dir)
-    rows = read_metrics(run_dir)
-    episodes = [r for r in rows if r["kind"] == "episode"]
-    evals = [r for r in rows if r["kind"] == "eval"]
-    if not episodes:
+    # One pass over the file keeping only the plotted columns, not the rows: memory grows by a few
+    # numbers per episode whatever else the rows hold.
+    x: list[int] = []
+    curves: dict[str, list[float]] = {}  # discounted/<agent> of each episode
+    shares: dict[str, list[float]] = {}  # <learner>/<...>_share of each episode (nan where absent)
+    points: dict[str, list[tuple[int, float]]] = {}  # evaluations' discounted/<agent>/mean
+    for row in iter_metrics(run_dir):
+        if row["kind"] == "eval":
+            for key, value in row.items():
+                if key.startswith("discounted/") and key.endswith("/mean"):
+                    points.setdefault(key, []).append((row["episode"], value))
+            continue
+        if row["kind"] != "episode":
+            continue
+        if not x:
+            curves = {k: [] for k in row if k.startswith("discounted/")}
+        for key in [k for k in row if k.endswith("_share") and k not in shares]:
+            shares[key] = [math.nan] * len(x)  # a statistic first logged late: nothing before it
+        x.append(row["episode"])
+        for key, values in curves.items():
+            values.append(row[key])
+        for key, values in shares.items():
+            values.append(row.get(key, math.nan))
+    if not x:
         raise ValueError(f"{run_dir}: no episodes recorded yet")
     out_dir = run_dir / "plots"
     out_dir.mkdir(exist_ok=True)
     written = []
-    x = [r["episode"] for r in episodes]
     fig, ax = plt.subplots(figsize=(7, 4))
-    for key in [k for k in episodes[0] if k.startswith("discounted/")]:
+    for key, values in curves.items():
         agent = key.split("/", 1)[1]
-        line = ax.plot(x, moving_average([r[key] for r in episodes], window), label=f"{agent} (mean of {window})")
-        eval_key = f"discounted/{agent}/mean"
-        points = [(r["episode"], r[eval_key]) for r in evals if eval_key in r]
-        if points:
-            ex, ey = zip(*points, strict=True)
+        line = ax.plot(x, moving_average(values, window), label=f"{agent} (mean of {window})")
+        evaluated = points.get(f"discounted/{agent}/mean")
+        if evaluated:
+            ex, ey = zip(*evaluated, strict=True)
             ax.plot(ex, ey, "o", color=line[0].get_color(), label=f"{agent}, evaluation")
     ax.set_xlabel("training episode")
     ax.set_ylabel("discounted return")
@@ -75,11 +102,10 @@ def plot_run(run_dir: str | Path, window: int = 100) -> list[Path]:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     written.append(path)
-    share_keys = [k for k in episodes[-1] if k.endswith("_share")]
-    if share_keys:
+    if shares:
         fig, ax = plt.subplots(figsize=(7, 3.5))
-        for key in share_keys:
-            ax.plot(x, [r.get(key, math.nan) for r in episodes], label=key)
+        for key, values in shares.items():
+            ax.plot(x, values, label=key)
         ax.set_xlabel("training episode")
         ax.set_ylabel("share of updates (cumulative)")
         ax.set_ylim(0, 1)

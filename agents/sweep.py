@@ -4,23 +4,31 @@ A job is a plain, picklable value (a dict of config overrides, paths and seeds) 
 function that runs it and returns a JSON-able result; every job writes only under its own run directory,
 so the jobs need nothing from each other and a finished one can be skipped on a rerun. The local backend
 is a process pool over the machine's cores (``spawn`` start method: a clean interpreter per worker, no
-inherited state). The ``"ray"`` backend (:mod:`agents.ray_backend`) runs each job as a Ray task with one
-CPU, on a private loopback-only Ray instance or on a cluster (``address`` / ``RAY_ADDRESS``); the jobs
-and the run directories they write are the same, so callers only pass ``backend``.
+inherited state) whose workers end with the sweep: on Linux the kernel kills a worker when its parent dies
+(``prctl(PR_SET_PDEATHSIG)``), elsewhere a watchdog thread in the worker sees the parent go, and Ctrl-C
+ends them from the parent; so a killed or interrupted sweep leaves no run being written behind it. The
+``"ray"`` backend (:mod:`agents.ray_backend`) runs each job as a Ray task with one CPU, on a private
+loopback-only Ray instance or on a cluster (``address`` / ``RAY_ADDRESS``); the jobs and the run
+directories they write are the same, so callers only pass ``backend``.
 
 The second half of the module is ``marl sweep``: :func:`run_sweep` trains one run config for every seed
-and grid point, one run directory each, skipping finished runs and resuming interrupted ones, and
-:func:`summarise_sweep` aggregates their final metrics across seeds.
+and grid point, one run directory each, skipping finished runs and resuming interrupted ones (a run
+directory trained with another config is refused, never reused), and :func:`summarise_sweep` aggregates
+their final metrics across seeds.
 """
 
 from __future__ import annotations
 
+import ctypes
 import itertools
 import json
 import multiprocessing
 import os
+import signal
 import sys
+import threading
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
@@ -78,24 +86,77 @@ def run_jobs(
                 on_done(index, job, results[index], time.perf_counter() - started)
         return results
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context) as pool:
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, len(jobs)), mp_context=context, initializer=_worker_start, initargs=(os.getpid(),)
+    )
+    with pool:
         started: dict[Future, tuple[int, float]] = {}
-        for index, job in enumerate(jobs):
-            started[pool.submit(fn, job)] = (index, time.perf_counter())
-        pending = set(started)
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for future in done:
-                index, t0 = started[future]
-                try:
-                    results[index] = future.result()
-                except BaseException as err:
-                    for other in pending:
-                        other.cancel()
-                    raise RuntimeError(f"job {index} ({jobs[index]!r}) failed: {err}") from err
-                if on_done is not None:
-                    on_done(index, jobs[index], results[index], time.perf_counter() - t0)
+        try:
+            for index, job in enumerate(jobs):
+                started[pool.submit(fn, job)] = (index, time.perf_counter())
+            pending = set(started)
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    index, t0 = started[future]
+                    try:
+                        results[index] = future.result()
+                    except KeyboardInterrupt:  # a worker's run was stopped by Ctrl-C
+                        raise
+                    except BaseException as err:
+                        for other in pending:
+                            other.cancel()
+                        raise RuntimeError(f"job {index} ({jobs[index]!r}) failed: {err}") from err
+                    if on_done is not None:
+                        on_done(index, jobs[index], results[index], time.perf_counter() - t0)
+        except KeyboardInterrupt:
+            _end_workers(pool)
+            raise
     return results
+
+
+def _worker_start(parent: int) -> None:
+    """A pool worker's initializer: end this worker when the sweep that started it ends.
+
+    Without it, ``kill -9`` of a sweep leaves its workers training (and writing run directories) with
+    nobody to collect their results, and a rerun of the sweep would find those runs locked.
+    """
+    # Ctrl-C is the parent's to handle (it ends the workers); a trainer running in the worker still
+    # installs its own handler for the run, so a run stops cleanly after its episode if it gets one.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            pr_set_pdeathsig = 1  # <linux/prctl.h>
+            libc.prctl(pr_set_pdeathsig, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):
+            _watch_parent(parent)
+    else:
+        _watch_parent(parent)
+    if os.getppid() != parent:  # the parent died before the line above took effect
+        os._exit(1)
+
+
+def _watch_parent(parent: int, interval: float = 0.5) -> None:
+    """A daemon thread that ends this process once its parent is gone (re-parented: a new PPID)."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(interval)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
+
+
+def _end_workers(pool: ProcessPoolExecutor) -> None:
+    """Cancel the queued jobs and end the running ones at once (their runs resume from a checkpoint)."""
+    pool.shutdown(wait=False, cancel_futures=True)
+    # ProcessPoolExecutor has no public way to stop a running job before Python 3.14 (terminate_workers).
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join(timeout=10)
 
 
 def print_progress(total: int, stream: Any = None) -> Callable[[int, Any, Any, float], None]:
@@ -180,6 +241,40 @@ def plan_sweep(
     return jobs
 
 
+def run_state(run_dir: str | Path, config: Any) -> str:
+    """What a sweep does with ``run_dir`` for the planned run ``config``: ``"new"``, ``"finished"`` or ``"resume"``.
+
+    A run directory is reused only for the config it was trained with: if its ``config.yaml`` differs in
+    any key but the display ones, or it has trained past ``train.episodes``, this is a ValueError naming
+    the keys. A run of the same config with a smaller budget than planned resumes up to the planned one
+    (the resumed run ends exactly as a fresh one would); a finished run is skipped.
+    """
+    from agents.config import DISPLAY_KEYS, config_differences, load_run_config
+    from agents.trainer import latest_checkpoint
+
+    run_dir = Path(run_dir)
+    if not (run_dir / "config.yaml").exists():
+        return "new"
+    existing = load_run_config(run_dir / "config.yaml")
+    changed = config_differences(existing, config, ignore=("train.episodes", *DISPLAY_KEYS))
+    if changed:
+        raise ValueError(
+            f"{run_dir} holds a run of another config (it differs in {', '.join(changed)}); a sweep never reuses "
+            "it: choose another --out, or remove that run directory"
+        )
+    newest = latest_checkpoint(run_dir)
+    done = int(newest.stem.split("_")[1]) if newest is not None else 0
+    planned = config.train.episodes
+    if done > planned:
+        raise ValueError(
+            f"{run_dir} has trained {done} episodes, more than the planned train.episodes={planned}; choose "
+            "another --out, or remove that run directory"
+        )
+    if done == planned and existing.train.episodes == planned:
+        return "finished"
+    return "resume"
+
+
 def run_is_finished(run_dir: str | Path) -> bool:
     """True when the run directory holds the checkpoint of its last training episode."""
     from agents.config import load_run_config
@@ -193,34 +288,51 @@ def run_is_finished(run_dir: str | Path) -> bool:
 
 
 def train_run(job: dict[str, Any]) -> dict[str, Any]:
-    """A sweep job: train one run, resume it from its last checkpoint, or skip it if it finished."""
+    """A sweep job: train one run, resume it from its last checkpoint, or skip it if it finished.
+
+    The whole job holds the run directory's lock, so its look at the directory and its writes are one
+    step, and a second sweep on the same ``--out`` is refused rather than interleaved. A run that Ctrl-C
+    stopped raises KeyboardInterrupt: the sweep stops too instead of going on to the next run.
+    """
+    from agents.checkpoint import RunLock
     from agents.config import load_run_config
     from agents.trainer import Trainer
 
     run_dir = Path(job["run_dir"])
-    if run_is_finished(run_dir):
-        status = "skipped (finished)"
-    elif (run_dir / "config.yaml").exists():
-        Trainer.resume(run_dir, progress=False).run()
-        status = "resumed"
-    else:
-        Trainer(load_run_config(job["config"], overrides=job["overrides"]), run_dir, progress=False).run()
-        status = "trained"
+    config = load_run_config(job["config"], overrides=job["overrides"])
+    with RunLock(run_dir) as lock:
+        state = run_state(run_dir, config)
+        if state == "finished":
+            status = "skipped (finished)"
+        else:
+            if state == "resume":
+                trainer = Trainer.resume(run_dir, episodes=config.train.episodes, progress=False, lock=lock)
+                status = "resumed"
+            else:
+                trainer = Trainer(config, run_dir, progress=False, lock=lock)
+                status = "trained"
+            if trainer.run().interrupted:
+                raise KeyboardInterrupt
+        final = final_metrics(run_dir)
     return {"label": job["label"], "point": job["point"], "seed": job["seed"], "run_dir": str(run_dir),
-            "status": status, "final": final_metrics(run_dir)}  # fmt: skip
+            "status": status, "final": final}  # fmt: skip
 
 
 def final_metrics(run_dir: str | Path, window: int = 100) -> dict[str, float]:
     """A run's headline numbers: its last evaluation (``eval/...``) and the mean of its last ``window``
     training episodes (``train/...``), numeric metrics only."""
-    from agents.plots import read_metrics
+    from agents.plots import iter_metrics
 
-    rows = read_metrics(run_dir)
-    episodes = [r for r in rows if r["kind"] == "episode"][-window:]
-    evals = [r for r in rows if r["kind"] == "eval"]
+    episodes: deque[dict[str, Any]] = deque(maxlen=window)  # one pass, the last window rows kept
+    last_eval = None
+    for row in iter_metrics(run_dir):
+        if row["kind"] == "episode":
+            episodes.append(row)
+        elif row["kind"] == "eval":
+            last_eval = row
     final: dict[str, float] = {}
-    if evals:
-        final.update({f"eval/{k}": float(v) for k, v in evals[-1].items() if _is_number(v) and k != "episode"})
+    if last_eval is not None:
+        final.update({f"eval/{k}": float(v) for k, v in last_eval.items() if _is_number(v) and k != "episode"})
     keys = {k for r in episodes for k, v in r.items() if _is_number(v) and k not in ("episode", "seed")}
     for key in sorted(keys):
         values = [float(r[key]) for r in episodes if key in r]
@@ -285,7 +397,7 @@ def _summary_markdown(summary: dict[str, Any]) -> str:
 
 def _plot_sweep(summary: dict[str, Any], path: Path, window: int = 100) -> None:
     """Training curves (moving mean of each run's first agent's discounted return), mean ± std per point."""
-    from agents.plots import _pyplot, moving_average, read_metrics
+    from agents.plots import _pyplot, iter_metrics, moving_average
 
     try:
         plt = _pyplot()
@@ -297,10 +409,17 @@ def _plot_sweep(summary: dict[str, Any], path: Path, window: int = 100) -> None:
     for point, data in summary["points"].items():
         curves, key = [], None
         for run_dir in data["run_dirs"].values():
-            rows = [r for r in read_metrics(run_dir) if r["kind"] == "episode"]
-            key = next((k for k in rows[0] if k.startswith("discounted/")), None) if rows else None
-            if key is not None:
-                curves.append(moving_average([r[key] for r in rows], window))
+            values = []  # only the curve's column, not the rows
+            for row in iter_metrics(run_dir):
+                if row["kind"] != "episode":
+                    continue
+                if key is None:
+                    key = next((k for k in row if k.startswith("discounted/")), None)
+                    if key is None:
+                        break
+                values.append(row[key])
+            if key is not None and values:
+                curves.append(moving_average(values, window))
         if not curves:
             continue
         length = min(len(c) for c in curves)
@@ -322,8 +441,16 @@ def run_sweep(
     backend: str = "local", address: str | None = None, workers: int | None = None,
     overrides: Sequence[str] = (), stream: Any = None,
 ) -> dict[str, Any]:  # fmt: skip
-    """Plan, run (skipping finished runs, resuming interrupted ones) and summarise a sweep."""
+    """Plan, run (skipping finished runs, resuming interrupted ones) and summarise a sweep.
+
+    Every existing run directory is checked against its planned config before any run starts (see
+    :func:`run_state`), so a sweep rerun with a changed config fails at once, naming the keys.
+    """
+    from agents.config import load_run_config
+
     jobs = plan_sweep(config, seeds, grid, out, overrides)
+    for job in jobs:
+        run_state(job["run_dir"], load_run_config(job["config"], overrides=job["overrides"]))
     stream = stream or sys.stderr
     done = {"count": 0}
 

@@ -26,8 +26,10 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import itertools
 import json
 import math
+import os
 import signal
 import sys
 import threading
@@ -44,7 +46,17 @@ from gymnasium import spaces
 
 from agents import checkpoint as ckpt
 from agents.base import TIME_UNITS, Learner, LearnerSpec, Stats, Transition
-from agents.config import LearnerEntry, RunConfig, dump_yaml, load_run_config, to_dict
+from agents.config import (
+    DISPLAY_KEYS,
+    ConfigError,
+    LearnerEntry,
+    RunConfig,
+    config_differences,
+    dump_yaml,
+    load_run_config,
+    run_config_from_dict,
+    to_dict,
+)
 from agents.registry import learner_module
 
 CHECKPOINT_DIR = "checkpoints"
@@ -477,12 +489,65 @@ def evaluate_runner(runner: Runner, episodes: int, seed: int, explore: bool = Fa
 
 
 # -- training ---------------------------------------------------------------------------------------
+RECENT_ROWS = 5  # metrics rows the progress display looks back over for the latest evaluation
+RECENT_EPISODES = 100  # training episodes whose mean return the progress display shows
+
+
+class RunHistory(Sequence[dict[str, Any]]):
+    """The metrics rows of a run directory, read from its ``metrics.jsonl`` when asked for, never all kept.
+
+    A sequence over the first ``len(self)`` rows of the file (the rows the trainer has written so far):
+    ``len`` is a counter, iterating streams the file line by line, an index or a slice reads as far as it
+    needs, and ``==`` compares row by row with any sequence of rows (a list, or another RunHistory). So a
+    run's memory stays flat however many episodes it has, and callers read the rows as before.
+    """
+
+    def __init__(self, path: Path, length: int = 0) -> None:
+        self.path = Path(path)
+        self._length = length
+
+    def _appended(self) -> None:
+        """The trainer wrote one more row."""
+        self._length += 1
+
+    def __len__(self) -> int:
+        return self._length
+
+    def __iter__(self) -> Iterator[dict[str, Any]]:
+        if self._length == 0:
+            return
+        with open(self.path, encoding="utf-8") as file:
+            # range first: zip stops before reading a line past the rows this history covers.
+            for _, line in zip(range(self._length), file, strict=False):
+                yield json.loads(line)
+
+    def __getitem__(self, index: Any) -> Any:
+        positions = range(self._length)[index]  # IndexError / TypeError as a list gives them
+        if isinstance(positions, int):
+            return next(itertools.islice(self, positions, None))
+        wanted = set(positions)
+        picked = {i: row for i, row in enumerate(self) if i in wanted}
+        return [picked[i] for i in positions]
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Sequence) or isinstance(other, str | bytes):
+            return NotImplemented
+        return len(self) == len(other) and all(a == b for a, b in zip(self, other, strict=True))
+
+    __hash__ = None  # type: ignore[assignment]  # a growing view: equality by content, like a list
+
+    def __repr__(self) -> str:
+        return f"RunHistory({str(self.path)!r}, {self._length} rows)"
+
+
 @dataclass
 class TrainResult:
     run_dir: Path | None
     episodes: int  # training episodes done in total
     interrupted: bool
-    history: list[dict[str, Any]]  # every metrics row (episodes and evaluations) of the whole run
+    # Every metrics row (episodes and evaluations) of the whole run: a RunHistory over metrics.jsonl for a
+    # run with a directory, a list in memory without one (there the rows exist nowhere else).
+    history: Sequence[dict[str, Any]]
 
 
 class Trainer:
@@ -490,8 +555,11 @@ class Trainer:
 
     With ``run_dir`` the run writes ``config.yaml`` (the resolved config), ``metrics.jsonl`` (one JSON
     object per episode and per evaluation, ``"kind"`` telling which), ``episodes.csv``,
-    ``evaluations.csv`` and ``checkpoints/ep_NNNNNNNN.ckpt``. Without it, nothing is written and the
-    metrics are only in :attr:`history`. Use :meth:`resume` to continue a run directory.
+    ``evaluations.csv`` and ``checkpoints/ep_NNNNNNNN.ckpt``, holding the directory's :class:`RunLock`
+    (``run.lock``) from construction to the end of :meth:`run` so that it is the only writer; its
+    :attr:`history` is a :class:`RunHistory` over ``metrics.jsonl`` and only a bounded window of rows (what
+    the progress display shows) stays in memory. Without it, nothing is written and the metrics are only
+    in :attr:`history`, a list. Use :meth:`resume` to continue a run directory.
     """
 
     def __init__(
@@ -502,29 +570,68 @@ class Trainer:
         progress: bool | None = None,
         stream: TextIO | None = None,
         base_dir: str | Path | None = None,
+        lock: ckpt.RunLock | None = None,
         _resuming: bool = False,
     ) -> None:
+        """``lock``: a held :class:`RunLock` of ``run_dir`` to write under (its owner releases it);
+        without one the trainer takes its own."""
         self.config = config
         self.run_dir = Path(run_dir) if run_dir is not None else None
         self.base_dir = Path(base_dir) if base_dir is not None else None
         self.runner = Runner(config, base_dir=self.base_dir)
         self.episode = 0
-        self.history: list[dict[str, Any]] = []
-        self._recent: deque[float] = deque(maxlen=100)
+        self.history: Sequence[dict[str, Any]] = (
+            [] if self.run_dir is None else RunHistory(self.run_dir / "metrics.jsonl")
+        )
+        self._recent: deque[float] = deque(maxlen=RECENT_EPISODES)
+        self._tail: deque[dict[str, Any]] = deque(maxlen=RECENT_ROWS)
         self._csv_columns: dict[str, list[str]] = {}
+        self._csv_known: dict[str, set[str]] = {}
         self._stop_requested = False
         self._stream = stream if stream is not None else sys.stderr
         self._progress_mode = _progress_mode(config.train.progress if progress is None else progress, self._stream)
-        if self.run_dir is not None and not _resuming:
+        self._lock: ckpt.RunLock | None = None
+        self._owns_lock = False
+        if self.run_dir is None:
+            return
+        self._take_lock(lock)
+        if _resuming:
+            return
+        try:
             if any((self.run_dir / f).exists() for f in (*METRICS_FILES, CHECKPOINT_DIR)):
                 raise ValueError(
                     f"run directory {self.run_dir} already holds a run; continue it with --resume {self.run_dir} "
                     "or choose another --out"
                 )
-            self.run_dir.mkdir(parents=True, exist_ok=True)
             (self.run_dir / "config.yaml").write_text(dump_yaml(config))
             for name in METRICS_FILES:
                 (self.run_dir / name).write_text("")
+        except BaseException:
+            self.close()
+            raise
+
+    # -- the run directory's lock ---------------------------------------------------------------------
+    def _take_lock(self, lock: ckpt.RunLock | None) -> None:
+        assert self.run_dir is not None  # only called with a run directory
+        if lock is None:
+            self._lock, self._owns_lock = ckpt.RunLock(self.run_dir).acquire(), True
+            return
+        if not lock.held or lock.run_dir.resolve() != self.run_dir.resolve():
+            raise ValueError(f"lock: expected a held RunLock of {self.run_dir}, got one of {lock.run_dir}")
+        self._lock = lock
+
+    def _ensure_lock(self) -> None:
+        """Before writing: hold the lock again if :meth:`run` (or :meth:`close`) released it."""
+        if self._lock is None or self._lock.held:
+            return
+        if not self._owns_lock:
+            raise ValueError(f"the lock of {self.run_dir} given to this trainer was released by its owner")
+        self._lock.acquire()
+
+    def close(self) -> None:
+        """Release the run directory's lock (if this trainer took it); a later write takes it again."""
+        if self._owns_lock and self._lock is not None:
+            self._lock.release()
 
     # -- resume -------------------------------------------------------------------------------------
     @classmethod
@@ -535,27 +642,74 @@ class Trainer:
         episodes: int | None = None,
         progress: bool | None = None,
         stream: TextIO | None = None,
+        lock: ckpt.RunLock | None = None,
     ) -> Trainer:
-        """The trainer of ``run_dir`` at its newest checkpoint (or at the start if it has none)."""
+        """The trainer of ``run_dir`` at its newest checkpoint (or at the start if it has none).
+
+        Under the run's lock and before it changes anything, it checks that ``config.yaml`` is the config
+        the checkpoint was written with (``train.episodes`` and the display keys aside: ``--episodes``
+        changes the budget) and that every metrics file is at least as long as the checkpoint recorded;
+        either failing is a ValueError naming the keys or the file. Then it removes the ``.NAME.tmp-PID``
+        files of a write that was killed, cuts the metrics files back to the checkpoint, and with
+        ``episodes`` writes the new budget into ``config.yaml`` (it may not be below the episodes done).
+        """
         run_dir = Path(run_dir)
         config_path = run_dir / "config.yaml"
         if not config_path.exists():
             raise FileNotFoundError(f"{run_dir} is not a run directory: it has no config.yaml")
         config = load_run_config(config_path)
-        if episodes is not None:
-            config.train.episodes = episodes
-        trainer = cls(config, run_dir, progress=progress, stream=stream, _resuming=True)
-        newest = latest_checkpoint(run_dir)
-        if newest is None:
-            trainer._truncate_metrics(dict.fromkeys(METRICS_FILES, 0))
-        else:
-            trainer.load_checkpoint(newest)
+        trainer = cls(config, run_dir, progress=progress, stream=stream, lock=lock, _resuming=True)
+        try:
+            newest = latest_checkpoint(run_dir)
+            state = None if newest is None else trainer._checked_state(newest)
+            done = 0 if state is None else int(state["episode"])
+            if episodes is not None and episodes < done:
+                raise ValueError(
+                    f"--episodes {episodes}: the run in {run_dir} has already trained {done} episodes ({newest})"
+                )
+            for directory in (run_dir, run_dir / CHECKPOINT_DIR):
+                ckpt.remove_stale_temporaries(directory)
+            if state is None:
+                trainer._truncate_metrics(dict.fromkeys(METRICS_FILES, 0))
+            else:
+                trainer._restore(state, newest)
+            if episodes is not None and episodes != config.train.episodes:
+                config.train.episodes = episodes  # the run directory says what the run now is
+                ckpt.write_atomic(config_path, dump_yaml(config).encode())
+        except BaseException:
+            trainer.close()
+            raise
         return trainer
 
     def load_checkpoint(self, path: str | Path) -> None:
+        """Continue from trainer checkpoint ``path`` of this run directory (checked as :meth:`resume` says)."""
+        self._restore(self._checked_state(path), path)
+
+    def _checked_state(self, path: str | Path) -> dict[str, Any]:
+        """The checkpoint's state, once it is known to fit this run directory; nothing is changed."""
+        assert self.run_dir is not None  # resume always has a run directory
         state = ckpt.load(path)
         if state.get("kind") != "marl-trainer":
             raise ckpt.CheckpointError(f"checkpoint {path} is not a trainer checkpoint")
+        if state.get("config") is not None:
+            changed = _config_changes(self.config, state["config"], path)
+            if changed:
+                raise ValueError(
+                    f"{self.run_dir / 'config.yaml'} is not the config checkpoint {path} was written with "
+                    f"(they differ in {', '.join(changed)}); put the run's config back, or start a new run"
+                )
+        for name in METRICS_FILES:
+            file = self.run_dir / name
+            size, recorded = (file.stat().st_size if file.exists() else 0), int(state["metrics_bytes"].get(name, 0))
+            if size < recorded:
+                raise ValueError(
+                    f"{file} holds {size} bytes, fewer than the {recorded} that checkpoint {path} recorded: rows "
+                    "written before the checkpoint are gone, so the run cannot continue exactly; restore the "
+                    "file, or start a new run"
+                )
+        return state
+
+    def _restore(self, state: Mapping[str, Any], path: str | Path) -> None:
         saved_learners = state["learners"]
         for c in self.runner.controllers:
             if c.name not in saved_learners:
@@ -566,55 +720,82 @@ class Trainer:
         self._truncate_metrics(state["metrics_bytes"])
 
     def _truncate_metrics(self, sizes: Mapping[str, int]) -> None:
-        """Cut the metrics files back to what they held at the checkpoint, and reload the history."""
+        """Cut the metrics files back to what they held at the checkpoint, and reload the display window.
+
+        A CSV whose header grew after the checkpoint (a key first seen later) is narrowed back to the
+        checkpoint's columns rather than cut by bytes, since the rewrite moved every byte after the header.
+        """
         assert self.run_dir is not None  # resume always has a run directory
         for name in METRICS_FILES:
             path = self.run_dir / name
+            size = int(sizes.get(name, 0))
             if not path.exists():
                 path.write_text("")
-            with open(path, "r+b") as file:
-                file.truncate(int(sizes.get(name, 0)))
-        self.history = [json.loads(line) for line in (self.run_dir / "metrics.jsonl").read_text().splitlines()]
-        episodes = [row for row in self.history if row["kind"] == "episode"]
-        self._recent.extend(_headline(row) for row in episodes[-100:])
+            columns = self._csv_columns.get(name)
+            if columns is not None and _first_line(path) != _csv_header(columns):
+                _narrow_csv(path, columns, size)
+            else:
+                with open(path, "r+b") as file:
+                    file.truncate(size)
+        self._csv_known = {name: set(columns) for name, columns in self._csv_columns.items()}
+        # One pass over the rows, keeping only the display window: memory flat in the run's length.
+        self._recent.clear()
+        self._tail.clear()
+        count = 0
+        with open(self.run_dir / "metrics.jsonl", encoding="utf-8") as file:
+            for line in file:
+                row = json.loads(line)
+                count += 1
+                self._tail.append(row)
+                if row["kind"] == "episode":
+                    self._recent.append(_headline(row))
+        self.history = RunHistory(self.run_dir / "metrics.jsonl", count)
 
     # -- the loop -----------------------------------------------------------------------------------
     def run(self) -> TrainResult:
-        """Train until ``train.episodes``; Ctrl-C stops after the current episode with a checkpoint."""
+        """Train until ``train.episodes``; Ctrl-C stops after the current episode with a checkpoint.
+
+        The run directory's lock is released at the end (taken again by a later write).
+        """
         config = self.config
         total = config.train.episodes
+        self._ensure_lock()
         progress = _Progress(total, self._progress_mode, config.train.progress_interval, self._stream, self.episode)
         interrupted = False
-        with self._catch_interrupt():
-            while self.episode < total:
-                seed = episode_seed(config.seed, self.episode)
-                result = self.runner.play(seed, learn=True)
-                self.episode += 1
-                self._record(_episode_row(self.episode, seed, result))
-                if config.eval.every and self.episode % config.eval.every == 0:
-                    self.evaluate_now()
-                last = self.episode == total
-                if self.run_dir is not None and (
-                    last
-                    or (config.checkpoint.every and self.episode % config.checkpoint.every == 0)
-                    or self.episode in config.checkpoint.keep_at
-                ):
-                    self.save_checkpoint()
-                progress.update(self.episode, self._progress_text)
-                if self._stop_requested and not last:
-                    interrupted = True
-                    if self.run_dir is not None:
-                        path = self.save_checkpoint()
-                        progress.message(
-                            f"interrupted after episode {self.episode}; checkpoint {path}; "
-                            f"continue with: marl train --resume {self.run_dir}"
-                        )
-                    break
-        progress.close()
+        try:
+            with self._catch_interrupt():
+                while self.episode < total:
+                    seed = episode_seed(config.seed, self.episode)
+                    result = self.runner.play(seed, learn=True)
+                    self.episode += 1
+                    self._record(_episode_row(self.episode, seed, result))
+                    if config.eval.every and self.episode % config.eval.every == 0:
+                        self.evaluate_now()
+                    last = self.episode == total
+                    if self.run_dir is not None and (
+                        last
+                        or (config.checkpoint.every and self.episode % config.checkpoint.every == 0)
+                        or self.episode in config.checkpoint.keep_at
+                    ):
+                        self.save_checkpoint()
+                    progress.update(self.episode, self._progress_text)
+                    if self._stop_requested and not last:
+                        interrupted = True
+                        if self.run_dir is not None:
+                            path = self.save_checkpoint()
+                            progress.message(
+                                f"interrupted after episode {self.episode}; checkpoint {path}; "
+                                f"continue with: marl train --resume {self.run_dir}"
+                            )
+                        break
+            progress.close()
+        finally:
+            self.close()
         return TrainResult(self.run_dir, self.episode, interrupted, self.history)
 
     def evaluate_now(self) -> dict[str, Any]:
         """Run the configured evaluation now and record its row."""
+        self._ensure_lock()
         ev = self.config.eval
         summary = evaluate_runner(self.runner, ev.episodes, ev.seed)
         row = {"kind": "eval", "episode": self.episode, **summary}
@@ -622,25 +803,44 @@ class Trainer:
         return row
 
     def _record(self, row: dict[str, Any]) -> None:
-        self.history.append(row)
+        self._tail.append(row)
         if row["kind"] == "episode":
             self._recent.append(_headline(row))
         if self.run_dir is None:
+            self.history.append(row)  # type: ignore[attr-defined]  # a list without a run directory
             return
-        with open(self.run_dir / "metrics.jsonl", "a") as file:
+        with open(self.run_dir / "metrics.jsonl", "a", encoding="utf-8", newline="") as file:
             file.write(json.dumps(row) + "\n")
+        self.history._appended()  # type: ignore[attr-defined]  # a RunHistory with a run directory
         name = "episodes.csv" if row["kind"] == "episode" else "evaluations.csv"
+        path = self.run_dir / name
         columns = self._csv_columns.get(name)
-        with open(self.run_dir / name, "a") as file:
-            if columns is None:
-                columns = self._csv_columns[name] = [k for k in row if k != "kind"]
-                file.write(",".join(columns) + "\n")
-            file.write(",".join(_csv_value(row.get(k, "")) for k in columns) + "\n")
+        header = ""
+        if columns is None:
+            columns = self._csv_columns[name] = [k for k in row if k != "kind"]
+            self._csv_known[name] = set(columns)
+            header = _csv_header(columns)
+        else:
+            known = self._csv_known[name]
+            new = [k for k in row if k != "kind" and k not in known]
+            if new:  # e.g. an outcome first seen in a late evaluation: every row gets the column
+                _widen_csv(path, columns, new)
+                columns.extend(new)
+                known.update(new)
+        with open(path, "a", encoding="utf-8", newline="") as file:
+            file.write(header + ",".join(_csv_value(row.get(k, "")) for k in columns) + "\n")
 
     def save_checkpoint(self) -> Path:
-        """Write ``checkpoints/ep_<episode>.ckpt`` atomically (and drop older ones unless ``keep: all``)."""
+        """Write ``checkpoints/ep_<episode>.ckpt`` atomically (and drop older ones unless ``keep: all``).
+
+        The metrics files are flushed to disk first: the checkpoint records their sizes, and a resume
+        after a crash must find at least that much of them.
+        """
         assert self.run_dir is not None  # callers check
+        self._ensure_lock()
         directory = self.run_dir / CHECKPOINT_DIR
+        for name in METRICS_FILES:
+            ckpt.fsync_file(self.run_dir / name)
         state = {
             "kind": "marl-trainer",
             "episode": self.episode,
@@ -662,7 +862,7 @@ class Trainer:
             return ""
         agent = next(iter(self.runner.env.possible_agents))
         text = f"{agent} discounted {np.mean(self._recent):.3f} (last {len(self._recent)})"
-        evals = [row for row in self.history[-5:] if row["kind"] == "eval"]
+        evals = [row for row in self._tail if row["kind"] == "eval"]
         if evals:
             text += f", eval {evals[-1].get(f'discounted/{agent}/mean', float('nan')):.3f}"
         return text
@@ -720,6 +920,71 @@ def _headline(row: Mapping[str, Any]) -> float:
         if key.startswith("discounted/"):
             return float(value)
     return float("nan")
+
+
+def _config_changes(config: RunConfig, saved: Mapping[str, Any], path: str | Path) -> list[str]:
+    """The keys in which ``config`` differs from a checkpoint's stored config, the budget and display aside."""
+    try:
+        # Through the same validation as config.yaml, so both have every default filled in the same way.
+        other: Any = run_config_from_dict(saved, f"checkpoint {path}")
+    except ConfigError:
+        other = saved  # written by other code: compare what it holds
+    return config_differences(config, other, ignore=("train.episodes", *DISPLAY_KEYS))
+
+
+def _csv_header(columns: Sequence[str]) -> str:
+    return ",".join(columns) + "\n"
+
+
+def _first_line(path: Path) -> str:
+    with open(path, encoding="utf-8", newline="") as file:
+        return file.readline()
+
+
+def _widen_csv(path: Path, columns: Sequence[str], new: Sequence[str]) -> None:
+    """Rewrite a CSV with ``new`` columns after ``columns``, empty in every row so far (tmp file, rename)."""
+    tail = b"," * len(new) + b"\n"
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(path, "rb") as src, open(tmp, "wb") as dst:
+        src.readline()
+        dst.write(_csv_header([*columns, *new]).encode())
+        for line in src:  # one row at a time: flat in the file's length
+            dst.write(line.removesuffix(b"\n") + tail)
+        dst.flush()
+        os.fsync(dst.fileno())
+    os.replace(tmp, path)
+
+
+def _narrow_csv(path: Path, columns: Sequence[str], size: int) -> None:
+    """Undo the widenings after a checkpoint: the checkpoint's ``columns`` and its ``size`` bytes of rows.
+
+    A widening appends empty fields to every row written before it, and every row the checkpoint
+    counted was; so each of them loses exactly that many trailing commas.
+    """
+    header = _csv_header(columns).encode()
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(path, "rb") as src, open(tmp, "wb") as dst:
+        wide = src.readline()
+        extra = wide.count(b",") - header.count(b",")
+        if extra <= 0 or not wide.startswith(header[:-1] + b","):
+            dst.close()
+            tmp.unlink()
+            raise ValueError(f"{path}: its header is neither the checkpoint's columns nor a widening of them")
+        tail = b"," * extra + b"\n"
+        dst.write(header)
+        written = len(header)
+        for line in src:
+            if written >= size:
+                break
+            narrow = line.removesuffix(tail) + b"\n"
+            dst.write(narrow)
+            written += len(narrow)
+        dst.flush()
+        os.fsync(dst.fileno())
+    if written != size:
+        tmp.unlink()
+        raise ValueError(f"{path}: {written} bytes of it fit the checkpoint's columns, the checkpoint recorded {size}")
+    os.replace(tmp, path)
 
 
 def _csv_value(value: Any) -> str:

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 from pathlib import Path
 
+from agents.checkpoint import RunLock, write_atomic
 from agents.commands.evaluate import format_summary
 from agents.evaluation import challenge, policy_config
 
@@ -38,12 +40,15 @@ def run(args: argparse.Namespace) -> int:
     config, path = policy_config(args.run_dir, args.checkpoint, fresh=args.challenger)
     config.seed = args.seed
     config.checkpoint.keep_at = []
-    summary = challenge(
-        config, args.episodes, args.eval_episodes, args.eval_seed, run_dir=args.out, progress=args.progress
-    )
-    summary["frozen_checkpoint"] = str(path)
+    # --out is locked from the training to challenge.json: one writer, and no half-written result.
+    with RunLock(args.out) if args.out else contextlib.nullcontext() as lock:
+        summary = challenge(
+            config, args.episodes, args.eval_episodes, args.eval_seed, run_dir=args.out, progress=args.progress,
+            lock=lock,
+        )  # fmt: skip
+        summary["frozen_checkpoint"] = str(path)
+        if args.out:
+            write_atomic(Path(args.out, "challenge.json"), json.dumps(summary, indent=1).encode())
     print(f"challengers {summary['challengers']} after {args.episodes} episodes against {path}:")
     print(format_summary(summary))
-    if args.out:
-        Path(args.out, "challenge.json").write_text(json.dumps(summary, indent=1))
     return 0

@@ -17,7 +17,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "Train CONFIG (default: the embedded GraWoLF config) once per seed and grid point, each run in "
             "its own run directory OUT/<key=value,...>/seed_<n>, then write OUT/summary.json, summary.md "
             "(mean, std and per-seed values of the final metrics) and learning_curves.png. Rerunning the "
-            "same command skips finished runs and resumes interrupted ones from their last checkpoint. "
+            "same command skips finished runs and resumes interrupted ones from their last checkpoint (a run "
+            "directory trained with another config is refused, naming the keys). Killing or interrupting the "
+            "sweep ends its worker processes too. "
             "--backend ray runs each run as a Ray task with one CPU: on a private loopback-only Ray "
             "instance, or on the cluster named by --address / RAY_ADDRESS (its nodes need this package "
             "installed and OUT on shared storage). Both backends write identical run directories."
@@ -48,9 +50,13 @@ def run(args: argparse.Namespace) -> int:
     seeds = parse_seeds(args.seeds)
     grid = parse_grid(args.grid)
     out = Path(args.out) if args.out else Path("runs") / f"sweep_{load_run_config(args.config, args.overrides).name}"
-    summary = run_sweep(
-        args.config, seeds, grid, out, backend=args.backend, address=args.address, workers=args.workers,
-        overrides=args.overrides, stream=sys.stdout,
-    )  # fmt: skip
+    try:
+        summary = run_sweep(
+            args.config, seeds, grid, out, backend=args.backend, address=args.address, workers=args.workers,
+            overrides=args.overrides, stream=sys.stdout,
+        )  # fmt: skip
+    except KeyboardInterrupt:  # the workers are ended; every run resumes from its last checkpoint
+        print(f"marl sweep: interrupted; rerun the same command to continue the sweep in {out}", file=sys.stderr)
+        return 130
     print(f"{len(seeds)} seeds x {len(summary['points'])} grid point(s); summary in {out / 'summary.md'}")
     return 0
