@@ -1,5 +1,5 @@
 """Nothing lost or silently wrong: late CSV columns, one writer per run directory, sweeps that end with
-their parent, resume that checks before it writes, metrics that stay on disk."""
+their parent, resume that checks before it writes, metrics that stay on disk, table labels from configs."""
 
 from __future__ import annotations
 
@@ -25,8 +25,6 @@ from agents.cli import main
 from agents.config import load_run_config
 from agents.sweep import run_sweep
 from agents.trainer import RunHistory, Trainer, episode_seed
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 # -- a tiny env whose outcome shows up only late ----------------------------------------------------
@@ -305,6 +303,23 @@ def test_resuming_a_long_run_keeps_a_bounded_window_not_every_row(tmp_path):
     assert trainer.history == rows and rows == trainer.history  # the rows are all there, read from the file
     assert trainer.history[-1] == rows[-1] and trainer.history[10:13] == rows[10:13]
     assert trainer.history[::-400] == rows[::-400]
+
+
+# -- 7. table labels from the runs' configs ---------------------------------------------------------
+def test_reduced_ddpg_table_labels_runs_by_their_configured_episodes(tmp_path, capsys):
+    pytest.importorskip("torch")
+    tiny = [
+        "seeds=[0]",
+        "approaches=[jal]",
+        "episodes=3",  # validated at 2 only: the last validation is not the run's length
+        "checkpoint_every=3",
+        "return_window=2",
+        "run_overrides=[eval.every=2, eval.episodes=2, 'learners.*.config.batch_size=32', "
+        "'learners.*.config.learning_starts=32', 'learners.*.config.buffer_size=1000']",
+    ]
+    out = tmp_path / "repro"
+    assert main(["reproduce", "ddpg", "--out", str(out), "--no-plots", *[x for s in tiny for x in ("--set", s)]]) == 0
+    assert "| JAL | 1 x 3 |" in (out / "table.md").read_text()
 
 
 def test_run_history_is_a_sequence_of_the_written_rows(tmp_path):

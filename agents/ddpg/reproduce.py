@@ -244,7 +244,11 @@ def summarise(config: ReproduceConfig, out: str | Path, plots: bool = True) -> d
             final_goal_rates=[v.final_goal_rate for v in found.values()],
             best_goal_rates=[v.best_goal_rate for v in found.values()],
             first_goal_episodes=[v.first_goal_episode for v in found.values()],
-            episodes=[v.last_episode for v in found.values()],
+            # The table's "runs x episodes" label: each run's own budget from its config.yaml, not its last
+            # validation's episode (a 300-episode run validated every 200 last validated at 200).
+            episodes=[
+                load_run_config(run_dir_of(out, approach, seed) / "config.yaml").train.episodes for seed in found
+            ],
             final_team_returns=[team_returns[approach][seed].mean_return for seed in found],
             final_outcomes=_total_outcomes(team_returns[approach][seed] for seed in found),
         )
