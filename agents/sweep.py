@@ -34,6 +34,8 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from pathlib import Path
 from typing import Any, TypeVar
 
+from agents.checkpoint import RunLockedError
+
 Job = TypeVar("Job")
 BACKENDS = ("local", "ray")
 
@@ -66,7 +68,8 @@ def run_jobs(
             with ``workers`` CPUs).
 
     A job that raises stops the sweep: the remaining queued jobs are cancelled and the error is re-raised
-    with the job named.
+    with the job named (a RuntimeError; a RunLockedError stays one, so the CLI reports it in one line).
+    Ctrl-C (KeyboardInterrupt) cancels the queued jobs, ends the running ones and is re-raised.
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
@@ -103,6 +106,10 @@ def run_jobs(
                         results[index] = future.result()
                     except KeyboardInterrupt:  # a worker's run was stopped by Ctrl-C
                         raise
+                    except RunLockedError as err:  # another process writes that run: say who, as one line
+                        for other in pending:
+                            other.cancel()
+                        raise RunLockedError(f"job {index} ({_label(jobs[index])}): {err}") from err
                     except BaseException as err:
                         for other in pending:
                             other.cancel()
@@ -113,6 +120,10 @@ def run_jobs(
             _end_workers(pool)
             raise
     return results
+
+
+def _label(job: Any) -> Any:
+    return job.get("label", job) if isinstance(job, dict) else job
 
 
 def _worker_start(parent: int) -> None:

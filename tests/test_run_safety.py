@@ -162,6 +162,17 @@ def test_two_writers_in_one_process_and_the_lock_after_a_run(tmp_path):
     assert resumed.episode == 6
 
 
+def test_a_sweep_job_on_a_locked_run_directory_is_refused_in_one_line(tmp_path, capsys):
+    out = tmp_path / "out"
+    sets = ["train.episodes=6", "eval.every=0", "checkpoint.every=3", "train.progress=off"]
+    argv = ["sweep", "--seeds", "0-1", "--workers", "2", "--out", str(out), *[x for s in sets for x in ("--set", s)]]
+    with RunLock(out / "seed_1"):
+        assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "seed 1" in err and f"(PID {os.getpid()})" in err
+    assert not (out / "seed_1" / "metrics.jsonl").exists()
+
+
 # -- 4. a killed sweep leaves no workers ------------------------------------------------------------
 def test_a_killed_sweep_ends_its_workers_and_its_rerun_equals_an_uninterrupted_one(tmp_path):
     sets = ["train.episodes=1500", "eval.every=500", "eval.episodes=3", "checkpoint.every=100", "train.progress=off"]
