@@ -4,13 +4,13 @@
 # sooner (issue 14), on a 50 000-episode budget:
 # - n_step: 3: the goal's +20 reaches the decisions three macro actions before it in one update
 #   instead of three (with gamma 0.9 and kicks of 5 steps a window spans up to 15 of the 20 s);
-# - TD3's twin critics, target smoothing (0.1 Box widths, clipped to 0.25: TD3's 0.2 / 0.5 on a
-#   [-1, 1] action) and delayed actor updates (every 2nd critic update): less overestimation from the
-#   shaped distance rewards;
 # - prioritized replay (alpha 0.6, beta 0.4 -> 1 over the run's 200 000 updates): the rare transitions
 #   with large TD errors (a pass received, a shot on goal) are replayed more often;
 # - 4 mini-batches of 1024 per episode instead of 1 of 4000: the same number of replayed rows
-#   (4096 against 4000) but 4 critic and 2 actor steps per episode instead of 1 and 1.
+#   (4096 against 4000) but 4 actor-critic steps per episode instead of 1.
+# TD3's corrections (twin_critics, target_noise, policy_delay) are left off: in 5000-episode JAL runs
+# (seed 0) the two with them on stayed on the blocked direct shot (validation return 1.5) while the
+# same config without them reached 3.3 (the paper's config: 3.5); docs/agents/ddpg.md has the numbers.
 # Validation is the paper's protocol, unchanged: every 200 episodes, 50 seeded episodes, exploration off.
 name: ddpg_il_efficient_free_kick
 seed: 0
@@ -39,10 +39,9 @@ learners:
       macro_selectors: 2
       macro_noise: 0.05
       n_step: 3
-      twin_critics: true
-      target_noise: 0.1
-      target_noise_clip: 0.25
-      policy_delay: 2
+      twin_critics: false
+      target_noise: 0.0
+      policy_delay: 1
       prioritized: true
       priority_alpha: 0.6
       priority_beta: 0.4
