@@ -277,7 +277,7 @@ class Runner:
             else:
                 obs_space, act_space = self._shared_spaces(name, entry.agents)
                 ids, members = tuple(entry.agents), ()
-            spec = LearnerSpec(name, ids, obs_space, act_space, learner_seed(run_seed, name), members)
+            spec = LearnerSpec(name, ids, obs_space, act_space, learner_seed(run_seed, name), members, self.env)
             learner = module.build(spec, entry.config)
             if entry.init:
                 learner.load_state_dict(load_learner_state(entry.init, name, base_dir))
