@@ -30,7 +30,8 @@ def test_a_tiny_reproduction_writes_the_tables_and_figures(tmp_path):
     summary = run(protocol, tmp_path)
     assert set(summary["variants"]["wolf"]) >= {"LvR", "RvL", "challenger_v_defender", "challenger_v_attacker"}
     assert summary["variants"]["wolf"]["challenger_v_defender"]["n"] == 1
-    assert (tmp_path / "results.md").read_text().count("| wolf |") == 2
+    # One row per table: v random and challengers, exploitability, the winning-rate shares.
+    assert (tmp_path / "results.md").read_text().count("| wolf |") == 3
     assert (tmp_path / "figure2.png").exists() and (tmp_path / "figure3.png").exists()
     # A rerun finds everything done and gives the same numbers.
     again = run(protocol, tmp_path)
