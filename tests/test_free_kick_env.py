@@ -3,11 +3,12 @@
 import math
 import subprocess
 import sys
+import types
 
 import numpy as np
 import pettingzoo
 import pytest
-from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, render_test
+from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parallel_seed_test, render_test
 
 import marl_envs
 from marl_envs import free_kick_v0
@@ -31,6 +32,26 @@ def test_parallel_api(reward_mode):
 
 def test_aec_api():
     api_test(free_kick_v0.env(), num_cycles=300)
+
+
+def slow_ball_free_kick() -> types.SimpleNamespace:
+    """free_kick_v0's two constructors with a nearly dead kick (kick_speed 0.01 m/s) and the defender 2 m off.
+
+    PettingZoo's max_cycles_test plays random actions and needs its episodes to last max_cycles steps;
+    with the default kick a random kick sends the ball out within a few steps in most runs. The limit's
+    semantics do not depend on the kick (nor on the defender, whose touch would also end an episode).
+    """
+    return types.SimpleNamespace(
+        parallel_env=lambda **kwargs: free_kick_v0.parallel_env(kick_speed=0.01, defender_distance=2.0, **kwargs),
+        env=lambda **kwargs: free_kick_v0.env(kick_speed=0.01, defender_distance=2.0, **kwargs),
+    )
+
+
+def test_max_cycles_under_pettingzoos_name():
+    for _ in range(5):  # random actions, unseeded: several runs
+        max_cycles_test(slow_ball_free_kick())
+    assert free_kick_v0.parallel_env(max_cycles=7).max_steps == 7
+    assert free_kick_v0.parallel_env(max_steps=7).max_cycles == 7
 
 
 def test_seeded_parallel_env():

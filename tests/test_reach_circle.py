@@ -327,7 +327,7 @@ def test_reset_distribution():
         assert math.hypot(ax, ay) == pytest.approx(1.25, abs=1e-6)
         assert (dx, dy) == pytest.approx((ax / 2, ay / 2), abs=1e-6)
         assert (avx, avy, dvx, dvy) == (0.0, 0.0, 0.0, 0.0)
-        assert infos[ATTACKER] == {"time": 0.0, "dt": 0.0}
+        assert infos[ATTACKER] == {"time": 0.0, "dt": 0.0, "outcome": None}
         angles.append(math.atan2(ay, ax))
     # Uniform over the circle: every quadrant is visited.
     assert set(np.digitize(angles, [-math.pi / 2, 0.0, math.pi / 2])) == {0, 1, 2, 3}

@@ -39,8 +39,10 @@ class ReplayCopy:
         self._construction = {k: v for k, v in arguments.items() if k not in ("self", "__class__")}
         self._replay = None
 
-    def _remember_reset(self, options: Any) -> None:
-        self._replay = (copy.deepcopy(self.np_random.bit_generator.state), copy.deepcopy(options), [])
+    def _remember_reset(self, options: Any, generator_state: dict[str, Any] | None = None) -> None:
+        """Start the log: the generator's state before the reset drew (default: ``np_random``'s now)."""
+        state = self.np_random.bit_generator.state if generator_state is None else generator_state
+        self._replay = (copy.deepcopy(state), copy.deepcopy(options), [])
 
     def _remember_step(self, actions: dict[str, Any]) -> None:
         if self._replay is not None:

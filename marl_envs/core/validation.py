@@ -4,6 +4,7 @@ the agent, the value and what was expected. Nothing here uses ``assert``, which 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Iterable, Mapping
 from typing import Any
 
@@ -13,7 +14,12 @@ from gymnasium import spaces
 
 def check_step_agents(env_name: str, live_agents: list[str], actions: Any) -> None:
     """Raise if ``actions`` is not a dict with exactly one entry per live agent."""
-    if type(actions) is dict and len(actions) == len(live_agents) and all(a in actions for a in live_agents):
+    if (
+        live_agents
+        and type(actions) is dict
+        and len(actions) == len(live_agents)
+        and all(a in actions for a in live_agents)
+    ):
         return  # the common case, checked first because it runs on every step
     if not live_agents:
         raise ValueError(
@@ -56,11 +62,19 @@ def discrete_action(agent: str, action: Any, n: int) -> int:
 
 
 def box_action(agent: str, action: Any, space: spaces.Box) -> np.ndarray:
-    """``action`` as a float64 array inside ``space``, or a clear error (nothing is clipped)."""
+    """``action`` as a float64 array inside ``space``, or a clear error (nothing is clipped).
+
+    Real numbers only: strings (``["0.3"]``), booleans and complex numbers are refused rather than
+    converted, whether as arrays or inside a list.
+    """
+    expected = f"expected real numbers (a float array of shape {space.shape})"
     try:
-        value = np.asarray(action, dtype=np.float64)
+        raw = np.asarray(action)
     except (TypeError, ValueError) as err:
-        raise TypeError(f"action for {agent!r} is {action!r}; expected a float array of shape {space.shape}") from err
+        raise TypeError(f"action for {agent!r} is {action!r}; {expected}") from err
+    if raw.dtype.kind not in "iuf" or (isinstance(action, list | tuple) and _has_non_real(action)):
+        raise TypeError(f"action for {agent!r} is {action!r} ({raw.dtype}); {expected}")
+    value = raw.astype(np.float64)
     if value.shape != space.shape:
         raise ValueError(
             f"action for {agent!r} has shape {value.shape} ({action!r}); expected shape {space.shape} "
@@ -74,6 +88,49 @@ def box_action(agent: str, action: Any, space: spaces.Box) -> np.ndarray:
             f"[{_fmt(space.low)}, {_fmt(space.high)}] (actions are not clipped)"
         )
     return value
+
+
+def _has_non_real(values: Any) -> bool:
+    """Whether a (nested) list holds a bool, str, bytes or complex that numpy would quietly convert."""
+    for item in values:
+        if isinstance(item, list | tuple):
+            if _has_non_real(item):
+                return True
+        elif isinstance(item, bool | np.bool_ | str | bytes | complex | np.complexfloating):
+            return True
+    return False
+
+
+def check_seed(env_name: str, seed: Any) -> int | None:
+    """A ``reset`` seed: None or a non-negative integer (numpy integers too; booleans are not seeds)."""
+    if seed is None:
+        return None
+    if isinstance(seed, bool | np.bool_) or not isinstance(seed, int | np.integer):
+        raise TypeError(f"{env_name}: reset(seed={seed!r}): a seed is None or a non-negative integer")
+    if seed < 0:
+        raise ValueError(f"{env_name}: reset(seed={seed!r}): a seed is None or a non-negative integer")
+    return int(seed)
+
+
+def check_reset_options(env_name: str, options: Any, known: Iterable[str]) -> Mapping[str, Any]:
+    """``reset`` options: None or a mapping (an empty one when None).
+
+    Keys the env does not know are ignored with a warning, not refused: PettingZoo's own API test
+    resets with an arbitrary option, so an env must accept one; the warning still catches a typo.
+    """
+    allowed = tuple(known)
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise TypeError(
+            f"{env_name}: reset(options={options!r}): options are None or a dict"
+            + (f" with keys among {list(allowed)}" if allowed else "")
+        )
+    unknown = [key for key in options if key not in allowed]
+    if unknown:
+        what = f"it knows {list(allowed)}" if allowed else "it has none"
+        warnings.warn(f"{env_name}: reset() ignores unknown option(s) {unknown} ({what})", stacklevel=3)
+    return options
 
 
 def _fmt(values: np.ndarray) -> str:

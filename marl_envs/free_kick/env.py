@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -287,6 +288,7 @@ class FreeKickEnv(ReplayCopy, ParallelEnv):
     | `credit`             | "last_touch"     | who "pushed the ball": "last_touch" or "contact"          |
     | `goal_reward`        | 20.0             | ``G`` on the scoring step                                 |
     | `max_steps`          | 20               | time steps (1 s each) before truncation, at most 31       |
+    | `max_cycles`         | None             | the same limit under PettingZoo's name (give one of the two) |
     | `physics_hz`         | 50               | physics steps per second (a divisor-friendly integer)     |
     | `field_length`       | 4.5              | halfway line to goal line, m                              |
     | `field_width`        | 6.0              | touchline to touchline, m                                 |
@@ -339,7 +341,7 @@ class FreeKickEnv(ReplayCopy, ParallelEnv):
         reward_mode: str = "individual",
         credit: str = "last_touch",
         goal_reward: float = 20.0,
-        max_steps: int = 20,
+        max_steps: int | None = None,
         physics_hz: int = 50,
         field_length: float = 4.5,
         field_width: float = 6.0,
@@ -369,12 +371,18 @@ class FreeKickEnv(ReplayCopy, ParallelEnv):
         render_mode: str | None = None,
         render_fps: float | None = None,
         trace_hz: float | None = None,
+        max_cycles: int | None = None,
     ) -> None:
         self._remember_construction(locals())  # for copies and pickling (see marl_envs.core.replay)
         self.reward_mode = validation.check_choice("reward_mode", reward_mode, REWARD_MODES)
         self.credit = validation.check_choice("credit", credit, CREDITS)
         self.goal_reward = validation.check_number("goal_reward", goal_reward)
-        self.max_steps = _check_int("max_steps", max_steps, 1, 2**TIME_BITS - 1)
+        # max_cycles is PettingZoo's name for the step limit, max_steps this env's first one: either works.
+        if max_cycles is not None and max_steps is not None and max_cycles != max_steps:
+            raise ValueError(f"max_cycles={max_cycles!r} and max_steps={max_steps!r} name the same limit; give one")
+        limit, limit_name = (max_cycles, "max_cycles") if max_cycles is not None else (max_steps, "max_steps")
+        self.max_steps = 20 if limit is None else _check_int(limit_name, limit, 1, 2**TIME_BITS - 1)
+        self.max_cycles = self.max_steps
         self.physics_hz = _check_int("physics_hz", physics_hz, 1, 10_000)
         self.field = HalfField(
             length=validation.check_positive("field_length", field_length),
@@ -491,7 +499,9 @@ class FreeKickEnv(ReplayCopy, ParallelEnv):
         margin = v / self.physics_hz + self.ball_radius
         pi = math.pi
         low = [0.0, -half, -pi, 0.0, -half, -pi, -margin, -half - margin, -v, -v, 0.0, -half, -f.goal_width / 2]
-        high = [f.length, half, pi, f.length, half, pi, f.length + f.goal_depth, half + margin, v, v]
+        # The ball is read after a physics step, so it may lie one step's travel past any line that ends
+        # the episode (the halfway line, the touch lines, the goal's back).
+        high = [f.length, half, pi, f.length, half, pi, f.length + f.goal_depth + margin, half + margin, v, v]
         high += [f.length, half, f.goal_width / 2]
         low += [0.0] * TIME_BITS
         high += [1.0] * TIME_BITS
@@ -528,15 +538,70 @@ class FreeKickEnv(ReplayCopy, ParallelEnv):
                 f"defender_distance={self.defender_distance!r} would put the defender into the ball: expected "
                 f"at least robot_radius + ball_radius = {self.robot_radius + self.ball_radius:g} m"
             )
+        self._check_starts_fit(robots)
+
+    def _check_starts_fit(self, robots: Any) -> None:
+        """Every start reset can draw lies on the field and clear of the other bodies.
+
+        The kicker's start is an arc (``kicker_angle_range``) and the receiver's a segment
+        (``receiver_x_range``): both are sampled densely (65 and 17 points) together with the fixed starts.
+        """
+        bx, by = self.ball_start
+        gx, gy = self.field.goal_centre
+        to_goal = math.hypot(gx - bx, gy - by)
+        defender = (
+            bx + self.defender_distance * (gx - bx) / to_goal,
+            by + self.defender_distance * (gy - by) / to_goal,
+        )
+        keeper = (self.field.goal_line_x - self.robot_radius, 0.0)
+        low, high = self.kicker_angle_range
+        kickers = [
+            (bx - self.kicker_distance * math.cos(b), by + self.kicker_distance * math.sin(b))
+            for b in np.linspace(low, high, 65)
+        ]
+        receivers = [(x, self.receiver_y) for x in np.linspace(*self.receiver_x_range, 17)]
+        arguments = {
+            "defender": "ball_start and defender_distance",
+            ATTACKER_0: "ball_start, kicker_distance and kicker_angle_range",
+            ATTACKER_1: "receiver_x_range and receiver_y",
+        }
+        for name, places in ((DEFENDER, [defender]), (ATTACKER_0, kickers)):
+            for x, y in places:
+                if not robots.contains(x, y):
+                    raise ValueError(
+                        f"{arguments[name]}: {name} would start at ({x:g}, {y:g}), outside the area its centre "
+                        f"may occupy {robots}"
+                    )
+        starts = {DEFENDER: [defender], ATTACKER_0: kickers, ATTACKER_1: receivers, KEEPER: [keeper]}
+        names = list(starts)
+        for i, a in enumerate(names):
+            for b in names[i + 1 :]:
+                gap = min(math.dist(p, q) for p in starts[a] for q in starts[b])
+                if gap < 2 * self.robot_radius - 1e-9:
+                    raise ValueError(
+                        f"{arguments.get(a, 'the goalkeeper')} / {arguments.get(b, 'the goalkeeper')}: {a} and {b} "
+                        f"could start {gap:.3g} m apart; robot centres must be at least {2 * self.robot_radius:g} m "
+                        "apart"
+                    )
+            if a in (ATTACKER_1, KEEPER):
+                gap = min(math.dist(p, (bx, by)) for p in starts[a])
+                if gap < self.robot_radius + self.ball_radius - 1e-9:
+                    raise ValueError(
+                        f"{arguments.get(a, 'ball_start')}: {a} could start {gap:.3g} m from the ball; expected at "
+                        f"least robot_radius + ball_radius = {self.robot_radius + self.ball_radius:g} m"
+                    )
 
     # -- episode ------------------------------------------------------------------------------------
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
-        if seed is not None:
-            self.np_random, _ = seeding.np_random(seed)
-        self._remember_reset(options)
-        rng = self.np_random
+        # Everything is checked before anything changes: the draws come from a copy of the generator,
+        # which replaces the env's only once the layout is accepted.
+        seed = validation.check_seed(self.metadata["name"], seed)
+        options = validation.check_reset_options(self.metadata["name"], options, ("scenario",))
+        scenario = self._scenario(options["scenario"]) if options.get("scenario") is not None else None
+        rng = seeding.np_random(seed)[0] if seed is not None else copy.deepcopy(self.np_random)
+        start_state = copy.deepcopy(rng.bit_generator.state)
         beta = float(rng.uniform(*self.kicker_angle_range))
         receiver_x = float(rng.uniform(*self.receiver_x_range))
 
@@ -555,9 +620,11 @@ class FreeKickEnv(ReplayCopy, ParallelEnv):
             DEFENDER: (dx, dy, math.atan2(by - dy, bx - dx)),
             "goalkeeper_y": 0.0,
         }
-        if options and options.get("scenario") is not None:
-            layout.update(self._scenario(options["scenario"]))
+        if scenario is not None:
+            layout.update(scenario)
             self._check_no_overlap(layout)
+        self.np_random = rng
+        self._remember_reset(options, start_state)
         self._steps = 0
         self._time = 0.0
         self._macros = {agent: _Macro() for agent in ATTACKERS}
@@ -612,6 +679,11 @@ class FreeKickEnv(ReplayCopy, ParallelEnv):
             if not isinstance(value, tuple | list | np.ndarray) or len(value) != n:
                 raise ValueError(f"scenario key {key!r}={value!r}: expected {n} numbers")
             layout[key] = tuple(validation.check_number(f"scenario key {key!r}[{i}]", v) for i, v in enumerate(value))
+            if key == "ball_velocity" and math.hypot(*layout[key]) > self.kick_speed:
+                raise ValueError(
+                    f"scenario key 'ball_velocity'={value!r}: speed {math.hypot(*layout[key]):g} m/s is above "
+                    f"kick_speed={self.kick_speed:g} m/s, the fastest start the observation bounds allow for"
+                )
             if key in (ATTACKER_0, ATTACKER_1, DEFENDER) and not self._robot_area.contains(*layout[key][:2]):
                 raise ValueError(f"scenario key {key!r}={value!r}: the robot's centre must lie in {self._robot_area}")
             if key == "ball" and not self.field.area.contains(*layout[key]):

@@ -20,6 +20,7 @@ from marl_envs.core.replay import ReplayCopy
 from marl_envs.core.world import World
 
 ATTACKER, DEFENDER = "attacker", "defender"
+REACHED, TIMEOUT = "reached", "timeout"  # infos[agent]["outcome"] on the last step
 NUM_POINTS = 7  # the discrete action's points on the action line
 CENTRE_POINT = NUM_POINTS // 2
 _LINE_POSITIONS = tuple((k - CENTRE_POINT) / CENTRE_POINT for k in range(NUM_POINTS))  # in [-1, 1]
@@ -114,7 +115,11 @@ class ReachCircleEnv(ReplayCopy, ParallelEnv):
       last step can be shorter than 0.1 s (``infos[agent]["dt"]`` says how long it was).
     * Truncation: ``max_time`` seconds (10 s, 100 decisions) have passed.
 
-    ``infos[agent]`` holds ``time`` (seconds since reset) and ``dt`` (seconds this step lasted).
+    ``infos[agent]`` holds ``time`` (seconds since reset), ``dt`` (seconds this step lasted) and
+    ``outcome``: ``"reached"`` or ``"timeout"`` on the episode's last step, None before.
+
+    ``reset(seed=None, options=None)``: ``seed`` is None or a non-negative integer; the env has no reset
+    options (a non-empty ``options`` is refused). A refused reset changes nothing.
 
     ## Arguments
 
@@ -209,6 +214,13 @@ class ReachCircleEnv(ReplayCopy, ParallelEnv):
             self.max_cycles = validation.check_multiple(
                 "max_time", self.max_time, self.decision_period, "decision period"
             )
+        if self.latency > self.max_cycles * self.decision_period:
+            # The frame history holds latency/frame_time frames: a latency beyond the episode means nothing
+            # and would only allocate it.
+            raise ValueError(
+                f"latency={latency!r} s is longer than the episode ({self.max_cycles * self.decision_period:g} s); "
+                "expected at most that"
+            )
         if not isinstance(continuous_actions, bool):
             raise TypeError(f"continuous_actions must be True or False, got {continuous_actions!r}")
         self.continuous_actions = continuous_actions
@@ -271,6 +283,9 @@ class ReachCircleEnv(ReplayCopy, ParallelEnv):
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
+        # Everything is checked before anything changes: a refused reset leaves the running episode as it was.
+        seed = validation.check_seed(self.metadata["name"], seed)
+        validation.check_reset_options(self.metadata["name"], options, ())
         if seed is not None:
             self.np_random, _ = seeding.np_random(seed)
         self._remember_reset(options)
@@ -288,7 +303,7 @@ class ReachCircleEnv(ReplayCopy, ParallelEnv):
         if self.render_mode is not None:
             self._trails = {agent: deque(maxlen=30) for agent in self.possible_agents}
             self._record_trails()
-        infos = {agent: {"time": 0.0, "dt": 0.0} for agent in self.agents}
+        infos = {agent: {"time": 0.0, "dt": 0.0, "outcome": None} for agent in self.agents}
         return self._observe_all(), infos
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
@@ -316,7 +331,8 @@ class ReachCircleEnv(ReplayCopy, ParallelEnv):
         rewards = {ATTACKER: reward, DEFENDER: -reward}
         terminations = dict.fromkeys(agents, reached)
         truncations = dict.fromkeys(agents, truncated)
-        infos = {agent: {"time": self._time, "dt": dt} for agent in agents}
+        outcome = REACHED if reached else (TIMEOUT if truncated else None)
+        infos = {agent: {"time": self._time, "dt": dt, "outcome": outcome} for agent in agents}
         if reached or truncated:
             self.agents = []
         self._remember_step(actions)
