@@ -11,7 +11,11 @@ wrapped as frozen learners (``benchmarks/_rllib_policy.py``):
 * **L v R**: learned attacker against a random defender; **R v L**: random attacker against the learned
   defender (the attacker's discounted reward, gamma 0.8 per second, over ``--eval-episodes``);
 * **challenger**: a fresh GraWoLF attacker trained against the frozen learned defender for
-  ``--challenge-episodes``, then evaluated: the defender's worst case, as in the paper.
+  ``--challenge-episodes``, then evaluated: the defender's worst case, as in the paper;
+* **feint v L**: the scripted latency fake (``marl_envs.reach_circle.scripted``'s ``feint``: circle while
+  the line is blocked, dash once it opens) against the frozen learned defender, and **exploitability**,
+  the better of the challenger and ``feint`` (a pure blocker's challenger may not find the fake that
+  ``feint`` plays).
 
 RLlib runs PPO on its new API stack through ``ParallelPettingZooEnv`` with one policy per agent, one
 local env runner (one core, like ours), gamma 0.8 ** 0.1 per 0.1 s step (0.8 per second), and a
@@ -45,6 +49,12 @@ from agents.trainer import Trainer
 RESULTS = Path(__file__).resolve().parent / "results"
 GAMMA_PER_SECOND = 0.8
 RANDOM = {"type": "random", "frozen": True, "config": {"gamma": GAMMA_PER_SECOND, "time_unit": "seconds"}}
+FEINT = {
+    "type": "scripted",
+    "frozen": True,
+    "config": {"policy": "feint", "gamma": GAMMA_PER_SECOND, "time_unit": "seconds"},
+}
+MEASURES = ("L_v_R", "R_v_L", "challenger_v_L", "feint_v_L", "exploitability")
 
 
 def grawolf_config() -> dict[str, Any]:
@@ -71,14 +81,21 @@ def pair_config(name: str, seed: int, attacker: dict, defender: dict, episodes: 
 
 
 def measure_pair(label: str, attacker: dict, defender: dict, seed: int, args: argparse.Namespace, work: Path) -> dict:
-    """L v R, R v L and the challenger against the defender, for one trained pair."""
+    """L v R, R v L, the challenger and the scripted feint against the defender, for one trained pair."""
     l_v_r = evaluate(pair_config(f"{label}_LvR", seed, attacker, RANDOM), args.eval_episodes, args.eval_seed)
     r_v_l = evaluate(pair_config(f"{label}_RvL", seed, RANDOM, defender), args.eval_episodes, args.eval_seed)
+    f_v_l = evaluate(pair_config(f"{label}_FvL", seed, FEINT, defender), args.eval_episodes, args.eval_seed)
     challenger = {"type": "grawolf", "config": grawolf_config()}
     config = pair_config(f"{label}_challenge", seed + 1000, challenger, defender, args.challenge_episodes)
     worst = challenge(config, args.challenge_episodes, args.eval_episodes, args.eval_seed, work / f"{label}_challenge")
     key = "discounted/attacker/mean"
-    return {"L_v_R": l_v_r[key], "R_v_L": r_v_l[key], "challenger_v_L": worst[key]}
+    return {
+        "L_v_R": l_v_r[key],
+        "R_v_L": r_v_l[key],
+        "challenger_v_L": worst[key],
+        "feint_v_L": f_v_l[key],
+        "exploitability": max(worst[key], f_v_l[key]),
+    }
 
 
 def ours(seed: int, args: argparse.Namespace, work: Path) -> dict:
@@ -174,21 +191,21 @@ def markdown(results: dict) -> str:
         "",
         f"Random v random: {results['random']['R_v_R']:.3f}",
         "",
-        "| learner (self-play) | L v R (attacker ↑) | R v L (defender ↓) "
-        "| challenger v L (defender's worst case ↓) | train wall time / run |",
-        "|---|---|---|---|---|",
+        "| learner (self-play) | L v R (attacker ↑) | R v L (defender ↓) | challenger v L ↓ | feint v L ↓ "
+        "| exploitability: max(challenger, feint) ↓ | train wall time / run |",
+        "|---|---|---|---|---|---|---|",
     ]
     for side, data in results["sides"].items():
         if "skipped" in data:
-            lines.append(f"| {side} | skipped: {data['skipped']} | | | |")
+            lines.append(f"| {side} | skipped: {data['skipped']} | | | | | |")
             continue
         s = data["summary"]
-        cells = [f"{s[k]['mean']:.3f} ± {s[k]['std']:.3f}" for k in ("L_v_R", "R_v_L", "challenger_v_L")]
+        cells = [f"{s[k]['mean']:.3f} ± {s[k]['std']:.3f}" for k in MEASURES]
         lines.append(f"| {side} | {' | '.join(cells)} | {s['train_wall_s']['mean']:.1f} s |")
     return "\n".join(lines) + "\n"
 
 
-PROTOCOL_KEYS = ("task", "seeds", "episodes", "eval_episodes", "challenge_episodes")
+PROTOCOL_KEYS = ("task", "measures", "seeds", "episodes", "eval_episodes", "challenge_episodes")
 
 
 def earlier_sides(out: Path, results: dict[str, Any]) -> dict[str, Any]:
@@ -227,6 +244,7 @@ def main(argv: list[str] | None = None) -> int:
     args.challenge_episodes = args.challenge_episodes or (300 if quick else 4000)
     results: dict[str, Any] = {
         "task": "reach_circle_v0",
+        "measures": list(MEASURES),
         "command": " ".join(["python", *sys.argv]),
         "seeds": args.seeds,
         "episodes": args.episodes,
