@@ -1,0 +1,169 @@
+"""agents.load: a run's frozen policies in a plain PettingZoo loop, taking marl evaluate's very actions."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import agents
+import agents.trainer as trainer_module
+from agents.config import load_run_config
+from agents.evaluation import evaluate, policy_config
+from agents.load import AgentPolicy, FunctionPolicy, Policies
+from agents.trainer import Trainer
+
+SMALL = ["train.episodes=20", "checkpoint.every=10", "eval.every=0", "train.progress=off"]
+
+
+@pytest.fixture(scope="module")
+def circle_run(tmp_path_factory) -> Path:
+    """GraWoLF self-play on the circle task, 20 episodes, checkpoints at 10 and 20."""
+    run_dir = tmp_path_factory.mktemp("circle") / "run"
+    config = load_run_config(None, [*SMALL, "checkpoint.keep=all"])
+    Trainer(config, run_dir).run()
+    return run_dir
+
+
+def _team_run(tmp_path: Path, joint_observation: str) -> Path:
+    """A random joint learner for the circle's two agents (the team), two episodes."""
+    data = {
+        "name": "team",
+        "seed": 3,
+        "env": {"id": "reach_circle"},
+        "learners": {
+            "team": {
+                "type": "random",
+                "agents": ["attacker", "defender"],
+                "joint": True,
+                "joint_observation": joint_observation,
+            }
+        },
+        "train": {"episodes": 2, "progress": "off"},
+        "eval": {"every": 0},
+    }
+    run_dir = tmp_path / f"team_{joint_observation}"
+    Trainer(load_run_config(data=data), run_dir).run()
+    return run_dir
+
+
+def _recorded_evaluation(monkeypatch, config, episodes: int, seed: int) -> tuple[list[dict], dict]:
+    """marl evaluate's own code path, with every action it hands the env recorded."""
+    recorded: list[dict] = []
+    make_env = trainer_module.make_env
+
+    def recording_make_env(env_id, kwargs=None):
+        env = make_env(env_id, kwargs)
+        step = env.step
+
+        def recording_step(actions):
+            recorded.append({agent: np.asarray(action).tolist() for agent, action in actions.items()})
+            return step(actions)
+
+        env.step = recording_step
+        return env
+
+    monkeypatch.setattr(trainer_module, "make_env", recording_make_env)
+    summary = evaluate(config, episodes, seed)
+    monkeypatch.setattr(trainer_module, "make_env", make_env)
+    return recorded, summary
+
+
+def _plain_loop(policies: Policies, episodes: int, seed: int, per_agent: bool = True) -> tuple[list[dict], list]:
+    env = policies.make_env()
+    actions_seen: list[dict] = []
+    returns = []
+    for k in range(episodes):
+        observations, infos = env.reset(seed=seed + k)
+        policies.reset()
+        total = dict.fromkeys(env.possible_agents, 0.0)
+        while env.agents:
+            if per_agent:
+                actions = {agent: policies[agent].act(observations[agent], infos[agent]) for agent in env.agents}
+            else:
+                actions = policies.act(observations, infos)
+            actions_seen.append({agent: np.asarray(action).tolist() for agent, action in actions.items()})
+            observations, rewards, _, _, infos = env.step(actions)
+            for agent, reward in rewards.items():
+                total[agent] += reward
+        returns.append(total)
+    return actions_seen, returns
+
+
+def test_a_plain_loop_takes_marl_evaluates_actions(circle_run, monkeypatch):
+    seed, episodes = 2_000_000, 4
+    config, _ = policy_config(circle_run)
+    expected, summary = _recorded_evaluation(monkeypatch, config, episodes, seed)
+    policies = agents.load(circle_run)
+    assert set(policies) == {"attacker", "defender"}
+    assert isinstance(policies["attacker"], AgentPolicy) and policies["attacker"].learner_type == "grawolf"
+    actions, returns = _plain_loop(policies, episodes, seed)
+    assert actions == expected
+    assert len({str(a["attacker"]) for a in actions}) > 1  # a policy that acts, not a constant
+    assert np.mean([r["attacker"] for r in returns]) == pytest.approx(summary["return/attacker/mean"])
+
+
+def test_the_newest_checkpoint_or_the_one_asked_for(circle_run):
+    assert agents.load(circle_run).episode == 20
+    older = agents.load(circle_run, 10)
+    assert older.episode == 10 and older.checkpoint.name == "ep_00000010.ckpt"
+    assert agents.load(circle_run, str(older.checkpoint)).episode == 10
+    with pytest.raises(FileNotFoundError, match="no checkpoint at episode 15"):
+        agents.load(circle_run, 15)
+
+
+def test_random_replaces_a_learner_as_evaluate_does(circle_run, monkeypatch):
+    policies = agents.load(circle_run, random=["defender"])
+    assert policies["defender"].learner_type == "random" and policies["attacker"].learner_type == "grawolf"
+    config, _ = policy_config(circle_run, random=["defender"])
+    expected, _ = _recorded_evaluation(monkeypatch, config, 2, 7)
+    assert _plain_loop(policies, 2, 7)[0] == expected
+
+
+def test_bad_input_names_what_was_expected(tmp_path, circle_run):
+    with pytest.raises(FileNotFoundError, match=r"no config\.yaml"):
+        agents.load(tmp_path)
+    with pytest.raises(TypeError, match="checkpoint must be"):
+        agents.load(circle_run, 1.5)
+    with pytest.raises(TypeError, match="random must be a list"):
+        agents.load(circle_run, random="defender")
+    with pytest.raises(ValueError, match="neither a learner"):
+        agents.load(circle_run, random=["goalkeeper"])
+    policies = agents.load(circle_run)
+    with pytest.raises(KeyError, match="no agent 'keeper'"):
+        policies["keeper"]
+    with pytest.raises(TypeError, match="observations must be a dict"):
+        policies.act([1, 2])
+
+
+def test_a_joint_learner_gives_each_member_its_slice(tmp_path, monkeypatch):
+    run_dir = _team_run(tmp_path, "first")
+    config, _ = policy_config(run_dir)
+    expected, _ = _recorded_evaluation(monkeypatch, config, 3, 11)
+    per_agent, _ = _plain_loop(agents.load(run_dir), 3, 11, per_agent=True)
+    all_at_once, _ = _plain_loop(agents.load(run_dir), 3, 11, per_agent=False)
+    assert per_agent == expected and all_at_once == expected
+    assert agents.load(run_dir)["defender"].joint
+
+
+def test_a_concatenating_team_is_asked_all_at_once(tmp_path, monkeypatch):
+    run_dir = _team_run(tmp_path, "concat")
+    policies = agents.load(run_dir)
+    env = policies.make_env()
+    observations, _ = env.reset(seed=0)
+    with pytest.raises(TypeError, match=r"Policies.act\(observations, infos\)"):
+        policies["attacker"].act(observations["attacker"])
+    config, _ = policy_config(run_dir)
+    expected, _ = _recorded_evaluation(monkeypatch, config, 2, 5)
+    assert _plain_loop(agents.load(run_dir), 2, 5, per_agent=False)[0] == expected
+
+
+def test_function_policy_repeats_while_busy():
+    calls = []
+    policy = FunctionPolicy("a", lambda obs: calls.append(obs) or len(calls), "counting")
+    assert policy.act(0) == 1
+    assert policy.act(1, {"ready": False}) == 1
+    assert policy.act(2, {"ready": True}) == 2
+    policy.reset()
+    assert policy.act(3, {"ready": False}) == 3  # a new episode always decides
+    with pytest.raises(TypeError, match="must be callable"):
+        FunctionPolicy("a", 3, "three")
