@@ -68,7 +68,11 @@ def _recorded_evaluation(monkeypatch, config, episodes: int, seed: int) -> tuple
     return recorded, summary
 
 
-def _plain_loop(policies: Policies, episodes: int, seed: int, per_agent: bool = True) -> tuple[list[dict], list]:
+def _plain_loop(
+    policies: Policies, episodes: int, seed: int, per_agent: bool = True, busy: list | None = None
+) -> tuple[list[dict], list]:
+    """Episodes of a plain PettingZoo loop; the actions taken, each episode's returns (and in ``busy``, the
+    agents that were busy at each step)."""
     env = policies.make_env()
     actions_seen: list[dict] = []
     returns = []
@@ -82,6 +86,8 @@ def _plain_loop(policies: Policies, episodes: int, seed: int, per_agent: bool = 
             else:
                 actions = policies.act(observations, infos)
             actions_seen.append({agent: np.asarray(action).tolist() for agent, action in actions.items()})
+            if busy is not None:
+                busy.append({agent for agent in env.agents if not infos[agent].get("ready", True)})
             observations, rewards, _, _, infos = env.step(actions)
             for agent, reward in rewards.items():
                 total[agent] += reward
@@ -167,3 +173,39 @@ def test_function_policy_repeats_while_busy():
     assert policy.act(3, {"ready": False}) == 3  # a new episode always decides
     with pytest.raises(TypeError, match="must be callable"):
         FunctionPolicy("a", 3, "three")
+
+
+def test_macro_actions_a_busy_member_repeats_as_in_the_trainer(tmp_path, monkeypatch):
+    """The free kick's scripted team as a joint learner: members are busy for several steps (kicks)."""
+    data = {
+        "name": "scripted_team",
+        "env": {"id": "free_kick"},
+        "learners": {
+            "team": {
+                "type": "scripted",
+                "agents": ["attacker_0", "attacker_1"],
+                "joint": True,
+                "joint_observation": "first",
+                "config": {"policy": "pass"},
+            }
+        },
+        "train": {"episodes": 1, "progress": "off"},
+        "eval": {"every": 0},
+    }
+    run_dir = tmp_path / "kick"
+    Trainer(load_run_config(data=data), run_dir).run()
+    config, _ = policy_config(run_dir)
+    expected, summary = _recorded_evaluation(monkeypatch, config, 2, 0)
+    all_at_once, returns = _plain_loop(agents.load(run_dir), 2, 0, per_agent=False)
+    assert all_at_once == expected  # exact, busy members included
+    assert np.mean([r["attacker_0"] for r in returns]) == pytest.approx(summary["return/attacker_0/mean"])
+    # One member at a time: a member asked while busy cannot know that its teammate will make the team
+    # decide, so it holds the old decision's part; the env ignores a busy member's action, so the play
+    # (every ready member's action, the returns) is the trainer's.
+    busy: list[set] = []
+    per_agent, per_agent_returns = _plain_loop(agents.load(run_dir), 2, 0, per_agent=True, busy=busy)
+    assert any(busy), "the episode should have busy steps (kicks)"
+    assert len(per_agent) == len(expected)
+    for taken, wanted, held in zip(per_agent, expected, busy, strict=True):
+        assert {a: v for a, v in taken.items() if a not in held} == {a: v for a, v in wanted.items() if a not in held}
+    assert per_agent_returns == returns
