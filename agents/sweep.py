@@ -117,7 +117,7 @@ def run_jobs(
                     if on_done is not None:
                         on_done(index, jobs[index], results[index], time.perf_counter() - t0)
         except KeyboardInterrupt:
-            _end_workers(pool)
+            _end_workers(pool, list(started))
             raise
     return results
 
@@ -159,9 +159,17 @@ def _watch_parent(parent: int, interval: float = 0.5) -> None:
     threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
 
 
-def _end_workers(pool: ProcessPoolExecutor) -> None:
-    """Cancel the queued jobs and end the running ones at once (their runs resume from a checkpoint)."""
+def _end_workers(pool: ProcessPoolExecutor, futures: Sequence[Future], grace: float = 5.0) -> None:
+    """Cancel the queued jobs, give the running ones ``grace`` seconds, then end their workers.
+
+    A Ctrl-C at a terminal reaches the workers too, and each one's trainer then stops after its episode
+    with a checkpoint: the grace lets that finish. Whatever still runs after it is terminated; its run
+    resumes from its last checkpoint, which a kill cannot damage.
+    """
     pool.shutdown(wait=False, cancel_futures=True)
+    running = [future for future in futures if not future.done()]
+    if running:
+        wait(running, timeout=grace)
     # ProcessPoolExecutor has no public way to stop a running job before Python 3.14 (terminate_workers).
     processes = list((getattr(pool, "_processes", None) or {}).values())
     for process in processes:

@@ -174,6 +174,25 @@ def test_a_sweep_job_on_a_locked_run_directory_is_refused_in_one_line(tmp_path, 
 
 
 # -- 4. a killed sweep leaves no workers ------------------------------------------------------------
+def living_members(group: int) -> list[int]:
+    """The processes of a process group that still run (a zombie waiting for its reaper has ended)."""
+    if not Path("/proc/self/stat").exists():  # no /proc: ask the kernel whether the group has anyone
+        try:
+            os.killpg(group, 0)
+        except ProcessLookupError:
+            return []
+        return [group]
+    living = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()  # after "pid (command)"
+        except (OSError, IndexError):
+            continue  # gone while we looked
+        if int(fields[2]) == group and fields[0] not in ("Z", "X"):
+            living.append(int(stat.parent.name))
+    return living
+
+
 def test_a_killed_sweep_ends_its_workers_and_its_rerun_equals_an_uninterrupted_one(tmp_path):
     sets = ["train.episodes=1500", "eval.every=500", "eval.episodes=3", "checkpoint.every=100", "train.progress=off"]
     args = ["sweep", "--seeds", "0-1", *[x for s in sets for x in ("--set", s)]]
@@ -190,14 +209,9 @@ def test_a_killed_sweep_ends_its_workers_and_its_rerun_equals_an_uninterrupted_o
         os.kill(sweep.pid, signal.SIGKILL)  # the parent only: its workers must go by themselves
         sweep.wait()
         deadline = time.monotonic() + 3
-        survivors = True
-        while survivors and time.monotonic() < deadline:
-            try:
-                os.killpg(sweep.pid, 0)  # anybody left in the sweep's process group?
-                time.sleep(0.05)
-            except ProcessLookupError:
-                survivors = False
-        assert not survivors, "sweep workers outlived the sweep"
+        while living_members(sweep.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not living_members(sweep.pid), "sweep workers outlived the sweep"
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(sweep.pid, signal.SIGKILL)
@@ -208,6 +222,35 @@ def test_a_killed_sweep_ends_its_workers_and_its_rerun_equals_an_uninterrupted_o
         for name in ("metrics.jsonl", "episodes.csv", "evaluations.csv"):
             whole = (tmp_path / "whole" / f"seed_{seed}" / name).read_bytes()
             assert (killed / f"seed_{seed}" / name).read_bytes() == whole, (seed, name)
+
+
+def test_ctrl_c_stops_a_sweep_and_its_workers_with_a_checkpoint_each(tmp_path):
+    sets = ["train.episodes=100000", "eval.every=0", "checkpoint.every=50", "train.progress=off"]
+    out = tmp_path / "out"
+    sweep = subprocess.Popen(
+        [sys.executable, "-m", "agents.cli", "sweep", "--seeds", "0-1", "--workers", "2", "--out", str(out),
+         *[x for s in sets for x in ("--set", s)]],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 60
+        while not all(any((out / f"seed_{s}" / "checkpoints").glob("ep_*.ckpt")) for s in (0, 1)):
+            assert sweep.poll() is None and time.monotonic() < deadline, "the sweep never got going"
+            time.sleep(0.02)
+        os.killpg(sweep.pid, signal.SIGINT)  # what Ctrl-C at a terminal does: the whole foreground group
+        _, err = sweep.communicate(timeout=30)
+        assert sweep.returncode == 130 and b"rerun the same command" in err
+        deadline = time.monotonic() + 3
+        while living_members(sweep.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not living_members(sweep.pid)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(sweep.pid, signal.SIGKILL)
+    # each worker's run stopped after its episode with a checkpoint, and let go of its lock
+    assert err.count(b"interrupted after episode") == 2
+    for seed in (0, 1):
+        assert (out / f"seed_{seed}" / "run.lock").read_text() == ""
 
 
 # -- 5. resume checks before it writes --------------------------------------------------------------
