@@ -3,6 +3,11 @@
 pygame is imported on first use, so envs that never render never load it. ``rgb_array`` draws on an
 off-screen surface and needs no display at all; ``human`` opens a window, and falls back to SDL's dummy
 video driver when the machine has no display, so it also runs (invisibly) on a headless server.
+
+Frames explain themselves: the envs draw a header with a legend (:meth:`Renderer.legend`: each agent's
+colour and name), the clock and the step (:meth:`Renderer.text_px`), and at the end of an episode its
+outcome (:meth:`Renderer.banner`). :func:`title_frame` makes the card ``marl rollout`` shows between
+episodes; :func:`write_gif` and :func:`write_video` (MP4, the ``[video]`` extra) write the frames.
 """
 
 from __future__ import annotations
@@ -16,6 +21,10 @@ import numpy as np
 from marl_envs.core.geometry import Field
 
 Color = tuple[int, int, int]
+
+HEADER_COLOUR: Color = (20, 24, 28)  # the strip above the field that holds the legend and the clock
+TEXT_COLOUR: Color = (245, 245, 245)
+VIDEO_EXTRA = "video"  # the optional extra with imageio and imageio-ffmpeg
 
 
 def _pygame() -> Any:
@@ -57,7 +66,7 @@ class Renderer:
         self._surface = self._pg.Surface(self.size)
         self._window = None
         self._clock = None
-        self._font = None
+        self._fonts: dict[int, Any] = {}
 
     def to_pixels(self, x: float, y: float) -> tuple[int, int]:
         return (
@@ -105,10 +114,63 @@ class Renderer:
 
     def text(self, message: str, x: float, y: float, color: Color, size_px: int = 16) -> None:
         """Text whose top-left corner is at world point ``(x, y)``."""
-        if self._font is None:
+        self._surface.blit(self._font(size_px).render(message, True, color), self.to_pixels(x, y))
+
+    # -- overlays in pixels: legends, clocks, banners --------------------------------------------------
+    def fill_px(self, rect: tuple[int, int, int, int], color: Color, alpha: int = 255) -> None:
+        """Fill the pixel rectangle ``(left, top, width, height)``; ``alpha`` < 255 lets the frame show through."""
+        if alpha >= 255:
+            self._pg.draw.rect(self._surface, color, self._pg.Rect(rect))
+            return
+        patch = self._pg.Surface(rect[2:], self._pg.SRCALPHA)
+        patch.fill((*color, alpha))
+        self._surface.blit(patch, rect[:2])
+
+    def text_px(
+        self, message: str, x: int, y: int, color: Color = TEXT_COLOUR, size_px: int = 16, anchor: str = "topleft"
+    ) -> tuple[int, int, int, int]:
+        """Text at pixel ``(x, y)``; ``anchor`` says which point of its box that is (``"topleft"``,
+        ``"topright"``, ``"center"``, ``"midleft"``, ...). Returns the box ``(left, top, width, height)``."""
+        image = self._font(size_px).render(message, True, color)
+        box = image.get_rect(**{anchor: (x, y)})
+        self._surface.blit(image, box)
+        return (box.left, box.top, box.width, box.height)
+
+    def legend(
+        self, entries: Sequence[tuple[str, Color]], x: int, y: int, size_px: int = 16, color: Color = TEXT_COLOUR
+    ) -> int:
+        """One row of ``(name, colour)`` entries from pixel ``(x, y)`` (its left end, vertical middle): a
+        disc of each colour followed by the name. Returns the row's right end."""
+        radius = max(3, size_px // 3)
+        for name, swatch in entries:
+            self._pg.draw.circle(self._surface, swatch, (x + radius, y), radius)
+            self._pg.draw.circle(self._surface, color, (x + radius, y), radius, 1)
+            left, _, width, _ = self.text_px(name, x + 2 * radius + 4, y, color, size_px, anchor="midleft")
+            x = left + width + 12
+        return x - 12
+
+    def banner(
+        self, message: str, detail: str = "", color: Color = TEXT_COLOUR, size_px: int = 34, at: float = 0.5
+    ) -> None:
+        """A large ``message`` (and a smaller ``detail`` line) on a dark band across the frame, its middle at
+        ``at`` of the frame's height from the top: how the episode ended."""
+        if not 0.0 <= at <= 1.0:
+            raise ValueError(f"at must be a fraction of the frame's height in [0, 1], got {at!r}")
+        width, height = self.size
+        big = self._font(size_px).render(message, True, color)
+        small = self._font(max(12, size_px // 2)).render(detail, True, color) if detail else None
+        band = big.get_height() + (small.get_height() + 4 if small else 0) + 16
+        top = min(max(0, round(at * height - band / 2)), height - band)
+        self.fill_px((0, top, width, band), (0, 0, 0), alpha=170)
+        self._surface.blit(big, big.get_rect(midtop=(width // 2, top + 8)))
+        if small is not None:
+            self._surface.blit(small, small.get_rect(midtop=(width // 2, top + 12 + big.get_height())))
+
+    def _font(self, size_px: int) -> Any:
+        if size_px not in self._fonts:
             self._pg.font.init()
-            self._font = self._pg.font.Font(None, size_px)
-        self._surface.blit(self._font.render(message, True, color), self.to_pixels(x, y))
+            self._fonts[size_px] = self._pg.font.Font(None, size_px)
+        return self._fonts[size_px]
 
     def finish(self) -> np.ndarray | None:
         """End the frame: return it (``rgb_array``) or show it (``human``)."""
@@ -146,3 +208,55 @@ def write_gif(frames: Sequence[np.ndarray], path: str | os.PathLike[str], fps: f
     images = [Image.fromarray(np.asarray(frame, dtype=np.uint8)) for frame in frames]
     duration_ms = max(20, round(1000.0 / fps))
     images[0].save(path, save_all=True, append_images=images[1:], duration=duration_ms, loop=0)
+
+
+def title_frame(
+    size: tuple[int, int],
+    title: str,
+    lines: Sequence[str] = (),
+    background: Color = HEADER_COLOUR,
+    color: Color = TEXT_COLOUR,
+) -> np.ndarray:
+    """A card of ``size`` (width, height) pixels with ``title`` and a few ``lines`` under it, as an HxWx3
+    uint8 array: what ``marl rollout`` shows before each episode, so that episodes are told apart."""
+    width, height = (int(v) for v in size)
+    if width < 1 or height < 1:
+        raise ValueError(f"size must be (width, height) in pixels, both at least 1, got {size!r}")
+    pg = _pygame()
+    pg.font.init()
+    surface = pg.Surface((width, height))
+    surface.fill(background)
+    big, small = pg.font.Font(None, max(16, height // 9)), pg.font.Font(None, max(12, height // 18))
+    rows = [big.render(title, True, color)] + [small.render(line, True, color) for line in lines]
+    total = sum(row.get_height() for row in rows) + 6 * (len(rows) - 1) + (8 if lines else 0)
+    top = (height - total) // 2
+    for index, row in enumerate(rows):
+        surface.blit(row, row.get_rect(midtop=(width // 2, top)))
+        top += row.get_height() + 6 + (8 if index == 0 else 0)
+    return np.ascontiguousarray(pg.surfarray.array3d(surface).transpose(1, 0, 2))
+
+
+def write_video(frames: Sequence[np.ndarray], path: str | os.PathLike[str], fps: float) -> None:
+    """Write HxWx3 uint8 frames as an H.264 MP4 (imageio with its ffmpeg plugin: the ``[video]`` extra).
+
+    Frames of odd width or height are padded by one black row or column (H.264 needs even sizes).
+    """
+    try:
+        import imageio.v2 as imageio
+        import imageio_ffmpeg  # noqa: F401  (imageio finds ffmpeg through it)
+    except ImportError as err:
+        raise ImportError(
+            f"writing MP4 needs imageio and imageio-ffmpeg, the [{VIDEO_EXTRA}] extra: in a clone, "
+            f"pip install -e '.[{VIDEO_EXTRA}]' (or pip install 'imageio>=2.30' 'imageio-ffmpeg>=0.5')"
+        ) from err
+    if not frames:
+        raise ValueError(f"no frames to write to {os.fspath(path)!r}")
+    if not fps > 0:
+        raise ValueError(f"fps must be a positive number, got {fps!r}")
+    with imageio.get_writer(
+        os.fspath(path), format="FFMPEG", mode="I", fps=float(fps), codec="libx264", macro_block_size=1
+    ) as writer:
+        for frame in frames:
+            frame = np.asarray(frame, dtype=np.uint8)
+            pad = ((0, frame.shape[0] % 2), (0, frame.shape[1] % 2), (0, 0))
+            writer.append_data(np.pad(frame, pad) if any(p[1] for p in pad[:2]) else frame)

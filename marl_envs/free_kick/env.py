@@ -68,6 +68,7 @@ COLOURS = {
     "ball_edge": (20, 20, 20),
     "zone": (255, 230, 120),
     "text": (255, 255, 255),
+    "header": (20, 24, 28),
 }
 
 
@@ -1273,7 +1274,24 @@ class FreeKickEnv(ReplayCopy, ParallelEnv):
         r.arrow((bx, by), (0.3 * bvx, 0.3 * bvy), COLOURS["ball"], width_m=0.02)
         r.disc(bx, by, self.ball_radius + 0.015, COLOURS["ball_edge"])
         r.disc(bx, by, self.ball_radius, COLOURS["ball"])
-        r.text(f"t = {time:.1f} s", f.area.x_min, f.area.y_max + 0.42, COLOURS["text"], size_px=20)
+        # The header (the strip above the field): the clock and the step, then who is who.
+        strip = round((r.view.y_max - f.area.y_max) * r.scale) - 4
+        r.fill_px((0, 0, r.size[0], strip), COLOURS["header"])
+        step = min(math.ceil(time / STEP_TIME - 1e-9), self._steps)  # the step this frame belongs to
+        r.text_px(f"t = {time:.1f} s   step {step}/{self.max_steps}", 6, 3, COLOURS["text"], size_px=18)
+        r.text_px("label: attacker, macro action", r.size[0] - 6, 4, COLOURS["text"], size_px=14, anchor="topright")
+        names = {KEEPER: "goalkeeper"}
+        legend = [(names.get(name, name), COLOURS[name]) for name in ROBOTS] + [("ball", COLOURS["ball"])]
+        r.legend(legend, 6, strip - 9, size_px=15, color=COLOURS["text"])
+        if not self.agents and self._record.outcome is not None and time >= self._time - 1e-9:
+            how = {
+                GOAL: "the attackers scored",
+                OUT: "the ball left the field",
+                DEFENDER_TOUCH: "the defender reached the ball",
+                KEEPER_TOUCH: "the goalkeeper reached the ball",
+                TIMEOUT: "time ran out",
+            }.get(self._record.outcome, "")
+            r.banner(self._record.outcome.replace("_", " "), f"{how} after {self._time:.1f} s", at=0.85)
         return r.finish()
 
     def _draw_kick_zone(self, r: Any, x: float, y: float, heading: float) -> None:

@@ -35,6 +35,8 @@ COLOURS = {
     ATTACKER: (220, 60, 50),
     DEFENDER: (50, 110, 230),
     "target": (255, 255, 255),
+    "header": (20, 24, 28),
+    "text": (245, 245, 245),
 }
 
 
@@ -465,15 +467,20 @@ class ReachCircleEnv(ReplayCopy, ParallelEnv):
         self._trails[DEFENDER].append((now[4], now[5]))
 
     def render(self) -> np.ndarray | None:
+        """The current frame: the field, the circle, the action line, the robots with their trails,
+        velocities and targets, and above the field a header with the legend, the clock and the step; at the
+        end of an episode a banner with its outcome."""
         if self.render_mode is None:
             return None
         if not self._trails:
             raise ValueError(f"{self.metadata['name']}: render() called before reset()")
+        header_m = 0.3  # a strip above the field for the legend and the clock, so they hide no play
         if self._renderer is None:
             from marl_envs.core.rendering import Renderer
 
+            f = self.field
             self._renderer = Renderer(
-                self.field,
+                Field(f.x_min, f.x_max, f.y_min, f.y_max + header_m),
                 self.render_mode,
                 pixels_per_metre=120,
                 fps=self.render_fps,
@@ -498,6 +505,18 @@ class ReachCircleEnv(ReplayCopy, ParallelEnv):
             if agent in self._targets:
                 tx, ty = self._targets[agent]
                 r.disc(tx, ty, 0.035, COLOURS[agent], width_m=0.01)
+        strip = round(header_m * r.scale)
+        r.fill_px((0, 0, r.size[0], strip), COLOURS["header"])
+        legend = [(ATTACKER, COLOURS[ATTACKER]), (DEFENDER, COLOURS[DEFENDER]), ("circle", COLOURS["circle"])]
+        right = r.legend(legend, 8, strip // 2, size_px=18, color=COLOURS["text"])
+        r.text_px("rings: targets", right + 14, strip // 2, COLOURS["text"], size_px=15, anchor="midleft")
+        clock = f"t = {self._time:.2f} s   step {self._steps}/{self.max_cycles}"
+        r.text_px(clock, r.size[0] - 8, strip // 2, COLOURS["text"], size_px=18, anchor="midright")
+        if not self.agents and self._steps > 0:  # the episode is over: say how it ended
+            if ax * ax + ay * ay < self.circle_radius**2:
+                r.banner(REACHED, f"the attacker reached the circle after {self._time:.2f} s", at=0.8)
+            else:
+                r.banner(TIMEOUT, f"the defender kept the attacker out for {self._time:.2f} s", at=0.8)
         return r.finish()
 
     def close(self) -> None:
