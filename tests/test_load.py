@@ -209,3 +209,13 @@ def test_macro_actions_a_busy_member_repeats_as_in_the_trainer(tmp_path, monkeyp
     for taken, wanted, held in zip(per_agent, expected, busy, strict=True):
         assert {a: v for a, v in taken.items() if a not in held} == {a: v for a, v in wanted.items() if a not in held}
     assert per_agent_returns == returns
+
+
+def test_the_docs_example_runs(circle_run, capsys):
+    page = (Path(__file__).resolve().parents[1] / "docs" / "agents" / "loading.md").read_text()
+    code = page.split("```python\n", 1)[1].split("```", 1)[0]
+    assert len(code.strip().splitlines()) <= 12
+    exec(code.replace('"runs/grawolf_reach_circle"', repr(str(circle_run))), {})
+    lines = [line.split() for line in capsys.readouterr().out.splitlines()]
+    assert [line[0] for line in lines] == ["0", "1", "2"]
+    assert all(line[1] in ("reached", "timeout") for line in lines)

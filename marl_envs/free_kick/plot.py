@@ -33,7 +33,9 @@ def _pyplot() -> Any:
         matplotlib.use("Agg", force=False)
         import matplotlib.pyplot as plt
     except ImportError as err:  # pragma: no cover - depends on the installed extras
-        raise ImportError("the free-kick trajectory plot needs matplotlib: pip install 'marl-envs[plot]'") from err
+        raise ImportError(
+            "the free-kick trajectory plot needs matplotlib, the [plot] extra: pip install -e '.[plot]' in a clone"
+        ) from err
     return plt
 
 
