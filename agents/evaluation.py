@@ -20,7 +20,7 @@ fresh to be trained (a challenger).
 from __future__ import annotations
 
 import copy
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -68,8 +68,10 @@ def policy_config(
     checkpoint: str | int | None = None,
     random: Sequence[str] = (),
     fresh: Sequence[str] = (),
+    scripted: Mapping[str, str] | None = None,
 ) -> tuple[RunConfig, Path]:
-    """The run's config with every learner frozen at ``checkpoint``, except ``random`` and ``fresh`` ones.
+    """The run's config with every learner frozen at ``checkpoint``, except ``random``, ``fresh`` and
+    ``scripted`` ones (``{learner or agent: scripted policy name}``, played by the env's scripted policy).
 
     Returns the config and the checkpoint file used.
     """
@@ -78,11 +80,21 @@ def policy_config(
     path = resolve_checkpoint(run_dir, checkpoint).resolve()
     random_names = set(learner_names(config, random))
     fresh_names = set(learner_names(config, fresh))
+    scripted_policy = {}
+    for who, policy in (scripted or {}).items():
+        for name in learner_names(config, [who]):
+            scripted_policy[name] = policy
+    for kind, names in (("random", random_names), ("challengers", fresh_names)):
+        both = names & set(scripted_policy)
+        if both:
+            raise ValueError(f"learners {sorted(both)} cannot be both scripted and {kind}")
     both = random_names & fresh_names
     if both:
         raise ValueError(f"learners {sorted(both)} cannot be both random and challengers")
     for name, entry in config.learners.items():
-        if name in random_names:
+        if name in scripted_policy:
+            config.learners[name] = scripted_like(entry, scripted_policy[name])
+        elif name in random_names:
             config.learners[name] = LearnerEntry(
                 type="random",
                 agents=list(entry.agents),
@@ -97,6 +109,27 @@ def policy_config(
         else:
             entry.frozen, entry.init = True, f"{path}#{name}"
     return config, path
+
+
+def scripted_like(entry: LearnerEntry, policy: str) -> LearnerEntry:
+    """``entry``'s agents played by the env's scripted ``policy`` (frozen), their returns discounted as
+    ``entry``'s were."""
+    from agents.scripted_learner import Config as ScriptedConfig
+
+    config = ScriptedConfig(
+        policy=policy,
+        gamma=float(getattr(entry.config, "gamma", 1.0)),
+        time_unit=getattr(entry.config, "time_unit", "auto"),
+    )
+    return LearnerEntry(
+        type="scripted",
+        agents=list(entry.agents),
+        joint=entry.joint,
+        joint_observation=entry.joint_observation,
+        team_reward=entry.team_reward,
+        frozen=True,
+        config=config,
+    )
 
 
 def random_like(learner_config: Any) -> RandomConfig:

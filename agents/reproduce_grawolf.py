@@ -39,9 +39,8 @@ from typing import Any
 
 import numpy as np
 
-from agents.config import LearnerEntry, apply_overrides, dump_yaml, load_run_config, run_config_from_dict, to_dict
-from agents.evaluation import challenge, evaluate, policy_config, random_like
-from agents.scripted_learner import Config as ScriptedConfig
+from agents.config import apply_overrides, dump_yaml, load_run_config, run_config_from_dict, to_dict
+from agents.evaluation import challenge, evaluate, policy_config, random_like, scripted_like
 from agents.sweep import BACKENDS, print_progress, run_jobs
 from agents.trainer import Trainer
 
@@ -123,24 +122,13 @@ def eval_job(job: dict[str, Any]) -> dict[str, Any]:
         for entry in config.learners.values():
             entry.type, entry.config = "random", random_like(entry.config)
     elif job["matchup"] == "FvL":
-        config, _ = policy_config(job["run_dir"], job["checkpoint"])
-        config.learners["attacker"] = scripted_like(config.learners["attacker"], "feint")
+        config, _ = policy_config(job["run_dir"], job["checkpoint"], scripted={"attacker": "feint"})
     else:
         random_side = "defender" if job["matchup"] == "LvR" else "attacker"
         config, _ = policy_config(job["run_dir"], job["checkpoint"], random=[random_side])
     summary = evaluate(config, job["episodes"], job["eval_seed"])
     _write_json(out, summary)
     return summary
-
-
-def scripted_like(entry: LearnerEntry, policy: str) -> LearnerEntry:
-    """``entry``'s agents played by the scripted ``policy``, its returns discounted as ``entry``'s were."""
-    config = ScriptedConfig(
-        policy=policy,
-        gamma=float(getattr(entry.config, "gamma", 1.0)),
-        time_unit=getattr(entry.config, "time_unit", "auto"),
-    )
-    return LearnerEntry(type="scripted", agents=list(entry.agents), config=config, frozen=True)
 
 
 def challenge_job(job: dict[str, Any]) -> dict[str, Any]:

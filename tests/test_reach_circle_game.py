@@ -268,3 +268,22 @@ def test_grawolf_finds_the_fake_against_the_blocker_and_challenge_finds_it_again
     assert main([*challenge, "--out", str(tmp_path / "challenger"), "--progress", "off"]) == 0
     result = json.loads((tmp_path / "challenger" / "challenge.json").read_text())
     assert result["discounted/attacker/mean"] >= 0.4
+
+
+def test_evaluate_and_challenge_take_scripted_players_from_the_command_line(tmp_path, capsys):
+    """`--scripted attacker=feint` measures a learned defender's exploitability; `--scripted defender=block`
+    trains a challenger against the scripted blocker instead of the run's defender."""
+    run_dir = tmp_path / "selfplay"
+    tiny = ["--set", "train.episodes=20", "--set", "checkpoint.every=10", "--progress", "off", "--no-plot"]
+    assert main(["train", *tiny, "--out", str(run_dir)]) == 0
+    out = tmp_path / "feint.json"
+    assert main(["evaluate", str(run_dir), "--scripted", "attacker=feint", "--episodes", "20", "--json", str(out)]) == 0
+    summary = json.loads(out.read_text())
+    assert summary["scripted"] == {"attacker": "feint"} and 0.0 <= summary["discounted/attacker/mean"] <= 1.0
+    challenge = ["challenge", str(run_dir), "--challenger", "attacker", "--scripted", "defender=block"]
+    assert main([*challenge, "--episodes", "10", "--eval-episodes", "10", "--progress", "off"]) == 0
+    assert "challengers" in capsys.readouterr().out
+    assert main(["evaluate", str(run_dir), "--scripted", "attacker"]) == 2
+    assert "--scripted 'attacker': expected NAME=POLICY" in capsys.readouterr().err
+    assert main(["evaluate", str(run_dir), "--scripted", "attacker=block", "--episodes", "2"]) == 2
+    assert "'block' plays defender, not 'attacker'" in capsys.readouterr().err

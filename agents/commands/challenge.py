@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 
 from agents.checkpoint import RunLock, write_atomic
-from agents.commands.evaluate import format_summary
+from agents.commands.evaluate import format_summary, parse_scripted
 from agents.evaluation import challenge, policy_config
 
 
@@ -26,6 +26,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("run_dir", help="a run directory written by marl train")
     parser.add_argument("--challenger", nargs="+", required=True, metavar="NAME", help="learners or agents to train")
+    parser.add_argument(
+        "--scripted",
+        nargs="+",
+        default=[],
+        metavar="NAME=POLICY",
+        help="play these learners or agents by a scripted policy of the env instead of the run's (e.g. "
+        "defender=block: a challenger against the scripted blocker)",
+    )
     parser.add_argument("--checkpoint", help="episode number or checkpoint file to freeze (default: the newest)")
     parser.add_argument("--episodes", type=int, default=4000, help="challenger training episodes (default 4000)")
     parser.add_argument("--eval-episodes", type=int, default=1000, help="evaluation episodes (default 1000)")
@@ -37,7 +45,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    config, path = policy_config(args.run_dir, args.checkpoint, fresh=args.challenger)
+    config, path = policy_config(
+        args.run_dir, args.checkpoint, fresh=args.challenger, scripted=parse_scripted(args.scripted)
+    )
     config.seed = args.seed
     config.checkpoint.keep_at = []
     # --out is locked from the training to challenge.json: one writer, and no half-written result.

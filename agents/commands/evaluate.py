@@ -17,24 +17,51 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "Load every learner of RUN_DIR at a checkpoint (default: the newest), freeze it, play N seeded "
             "episodes without learning and print the mean and standard deviation of each agent's discounted "
             "return (and outcome counts where the env reports them). --random replaces learners by the "
-            "uniform random policy: e.g. --random defender is the paper's 'L v R'."
+            "uniform random policy: e.g. --random defender is the paper's 'L v R'. --scripted replaces them "
+            "by one of the env's scripted policies: e.g. --scripted attacker=feint plays the latency fake "
+            "against the learned defender."
         ),
-        epilog="example:  marl evaluate runs/grawolf_reach_circle --random defender --episodes 1000",
+        epilog=(
+            "examples:\n  marl evaluate runs/grawolf_reach_circle --random defender --episodes 1000\n"
+            "  marl evaluate runs/grawolf_reach_circle --scripted attacker=feint"
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("run_dir", help="a run directory written by marl train")
     parser.add_argument("--checkpoint", help="episode number or checkpoint file (default: the newest)")
     parser.add_argument("--random", nargs="+", default=[], metavar="NAME", help="learners or agents to play randomly")
+    parser.add_argument(
+        "--scripted",
+        nargs="+",
+        default=[],
+        metavar="NAME=POLICY",
+        help="learners or agents to play by a scripted policy of the env (reach_circle: random, centre, block, "
+        "feint, lead; free_kick: pass, direct)",
+    )
     parser.add_argument("--episodes", type=int, default=1000, help="episodes (default 1000)")
     parser.add_argument("--seed", type=int, default=2_000_000, help="episode k is reset with SEED + k")
     parser.add_argument("--json", dest="json_out", help="also write the result as JSON to this file")
     parser.set_defaults(func=run)
 
 
+def parse_scripted(items: list[str]) -> dict[str, str]:
+    """``["attacker=feint", ...]`` as ``{"attacker": "feint"}``, or a ValueError naming the bad item."""
+    pairs = {}
+    for item in items:
+        name, sep, policy = item.partition("=")
+        if not sep or not name or not policy:
+            raise ValueError(f"--scripted {item!r}: expected NAME=POLICY, e.g. attacker=feint")
+        pairs[name] = policy
+    return pairs
+
+
 def run(args: argparse.Namespace) -> int:
-    config, path = policy_config(args.run_dir, args.checkpoint, random=args.random)
+    scripted = parse_scripted(args.scripted)
+    config, path = policy_config(args.run_dir, args.checkpoint, random=args.random, scripted=scripted)
     summary = evaluate(config, args.episodes, args.seed)
     summary["checkpoint"] = str(path)
     summary["random"] = list(args.random)
+    summary["scripted"] = scripted
     print(format_summary(summary))
     if args.json_out:
         Path(args.json_out).write_text(json.dumps(summary, indent=1))
