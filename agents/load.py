@@ -33,10 +33,11 @@ Rules that keep a plain loop exact:
   call of each env step (or, with infos, at the first ready member's), so ask the members in the
   config's order (``env.agents`` order). With infos, a busy member asked before a ready teammate holds
   the previous decision's slice where the trainer would hand it the new one: the env ignores a busy
-  agent's action, so the play is the same, only that ignored value differs. A team that observes its members' observations concatenated
-  (``joint_observation: concat``) needs every member's observation before it decides: its members'
-  ``act`` raises a TypeError; use :meth:`Policies.act` (all agents at once) for it. The free kick's joint
-  learner observes its first member only (``joint_observation: first``), so both forms work there.
+  agent's action, so the play is the same, only that ignored value differs. A team that observes its
+  members' observations concatenated (``joint_observation: concat``) needs every member's observation
+  before it decides: its members' ``act`` raises a TypeError; use :meth:`Policies.act` (all agents at
+  once) for it. The free kick's joint learner observes its first member only
+  (``joint_observation: first``), so both forms work there.
 
 :meth:`Policies.act` (``observations, infos -> actions``, every live agent at once) plays exactly as the
 trainer does in every case. The policies never learn: :meth:`~agents.base.Learner.observe` is never
