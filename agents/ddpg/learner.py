@@ -62,6 +62,10 @@ class Config:
     epsilon: float = param(0.5, low=0.0, high=1.0)  # macro_epsilon: share of decisions with a random macro
     macro_selectors: int = param(2, low=2)  # macro_epsilon: selector values leading each agent's action block
     macro_noise: float = param(0.05, low=0.0)  # macro_epsilon: half-width of the uniform argument noise
+    # macro_epsilon schedule: epsilon falls linearly to epsilon_final over this many observed transitions
+    # (0: constant epsilon, the paper's), then stays there
+    epsilon_decay_transitions: int = param(0, low=0)
+    epsilon_final: float = param(0.0, low=0.0, high=1.0)  # macro_epsilon: epsilon at the end of the decay
     gaussian_sigma: float = param(0.1, low=0.0)  # gaussian: noise standard deviation, in Box widths
     update_impl: Literal["fused", "autograd"] = "fused"  # hand-written passes (fast) or the autograd reference
     torch_threads: int = param(1, low=0)  # torch.set_num_threads at build (process-wide); 0: leave it
@@ -77,6 +81,9 @@ class Config:
     priority_beta_updates: int = param(0, low=0)  # prioritized: updates over which beta rises to 1; 0: constant
     priority_eps: float = param(1e-6, low=0.0)  # prioritized: p_i = |TD error| + priority_eps (> 0)
     updates_per_transition: float = param(0.0, low=0.0)  # extra updates after each episode per transition it had
+    # the actor's gradient through its logistic output: the exact chain rule ("logistic"), or inverting
+    # gradients ("inverting", Hausknecht & Stone 2016), which saturated outputs can come back from
+    actor_gradient: Literal["logistic", "inverting"] = "logistic"
 
     def validate(self) -> None:
         """Cross-field and direct-construction checks (the run config checks types and ranges first)."""
@@ -89,6 +96,7 @@ class Config:
             "gamma": (0.0, 1.0), "tau": (0.0, 1.0), "epsilon": (0.0, 1.0), "actor_lr": (0.0, None),
             "critic_lr": (0.0, None), "macro_noise": (0.0, None), "gaussian_sigma": (0.0, None),
             "target_noise": (0.0, None), "target_noise_clip": (0.0, None), "priority_alpha": (0.0, 1.0),
+            "epsilon_final": (0.0, 1.0),
             "priority_beta": (0.0, 1.0), "priority_eps": (0.0, None), "updates_per_transition": (0.0, None),
         }  # fmt: skip
         for name, (low, high) in ranges.items():
@@ -103,13 +111,13 @@ class Config:
         minimums = {
             "buffer_size": 1, "batch_size": 1, "learning_starts": 0, "updates_per_episode": 0,
             "updates_per_step": 0, "macro_selectors": 2, "torch_threads": 0, "n_step": 1, "policy_delay": 1,
-            "priority_beta_updates": 0,
+            "priority_beta_updates": 0, "epsilon_decay_transitions": 0,
         }  # fmt: skip
         for name, minimum in minimums.items():
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
                 raise ValueError(f"{name} must be an int >= {minimum}, got {value!r}")
-        for name in ("time_unit", "exploration", "update_impl"):
+        for name in ("time_unit", "exploration", "update_impl", "actor_gradient"):
             choices = typing.get_args(typing.get_type_hints(Config)[name])
             if getattr(self, name) not in choices:
                 raise ValueError(f"{name} must be one of {list(choices)}, got {getattr(self, name)!r}")
@@ -213,6 +221,7 @@ class DDPGLearner(Learner):
             target_noise=config.target_noise,
             target_noise_clip=config.target_noise_clip,
             noise_generator=self.noise_rng,
+            actor_gradient=config.actor_gradient,
         )
         blocks = len(spec.joint_members) if spec.joint_members else 1
         self.exploration = make_exploration(
@@ -233,8 +242,18 @@ class DDPGLearner(Learner):
     def act(self, agent: str, obs: Any, explore: bool = True) -> np.ndarray:
         unit = self.actor.act_numpy(np.asarray(obs, dtype=np.float32).reshape(-1))
         if explore and self.exploration is not None:
+            if self.config.epsilon_decay_transitions and self.config.exploration == "macro_epsilon":
+                self.exploration.epsilon = self.epsilon_now()
             unit = self.exploration(unit, self.explore_rng)
         return self.scaling.to_env(unit)
+
+    def epsilon_now(self) -> float:
+        """macro_epsilon's epsilon after the transitions observed so far (its linear schedule, if any)."""
+        config = self.config
+        if not config.epsilon_decay_transitions:
+            return config.epsilon
+        done = min(1.0, self.transitions / config.epsilon_decay_transitions)
+        return config.epsilon + done * (config.epsilon_final - config.epsilon)
 
     def policy_unit(self, obs: np.ndarray) -> np.ndarray:
         """The actor's output in actor units ``[0, 1]^n`` for one observation (no exploration)."""

@@ -77,10 +77,14 @@ class MLP(nn.Module):
 
     # -- autograd path -------------------------------------------------------------------------
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        x = self.logits(x)
+        return torch.sigmoid(x) if self.output == "sigmoid" else x
+
+    def logits(self, x: torch.Tensor) -> torch.Tensor:
+        """The last layer's linear output (before the logistic function of a ``"sigmoid"`` network)."""
         for layer in self.layers[:-1]:
             x = torch.relu(layer(x))
-        x = self.layers[-1](x)
-        return torch.sigmoid(x) if self.output == "sigmoid" else x
+        return self.layers[-1](x)
 
     # -- hand-written training path ------------------------------------------------------------
     def workspace(self, batch_size: int) -> MLPWorkspace:

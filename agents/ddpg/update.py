@@ -47,6 +47,36 @@ from agents.ddpg.networks import MLP, soft_update
 from agents.ddpg.replay import ReplayBuffer
 
 UPDATE_IMPLS = ("fused", "autograd")
+ACTOR_GRADIENTS = ("logistic", "inverting")
+
+
+def inverted_logistic_grad(grad_action: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+    """``dL/dz`` for the actor's logits ``z`` by inverting gradients, in place of ``grad_action``.
+
+    The exact chain rule through the logistic output multiplies ``dL/da`` by ``a (1 - a)``, which vanishes
+    where an output has saturated at 0 or 1: the actor can then never move it back, whatever the critic
+    says. Hausknecht and Stone's inverting gradients (ICLR 2016, for the parameterized actions of RoboCup)
+    scale the gradient instead by the room left toward the bound it points to: ``(1 - a)`` where the loss
+    asks to raise ``a`` (``dL/da < 0``), ``a`` where it asks to lower it. A saturated output then gets a
+    full gradient back toward the interior, and a push toward a bound still fades as it nears it.
+    """
+    room = torch.where(grad_action < 0.0, 1.0 - action, action)
+    return grad_action.mul_(room)
+
+
+class _InvertedLogistic(torch.autograd.Function):
+    """The logistic function forward; :func:`inverted_logistic_grad` backward (the autograd reference)."""
+
+    @staticmethod
+    def forward(ctx: torch.autograd.function.FunctionCtx, logits: torch.Tensor) -> torch.Tensor:
+        action = torch.sigmoid(logits)
+        ctx.save_for_backward(action)
+        return action
+
+    @staticmethod
+    def backward(ctx: torch.autograd.function.FunctionCtx, grad_action: torch.Tensor) -> torch.Tensor:
+        (action,) = ctx.saved_tensors
+        return inverted_logistic_grad(grad_action.clone(), action)
 
 
 @dataclass(frozen=True)
@@ -86,14 +116,19 @@ class DDPGUpdate:
         target_noise: float = 0.0,
         target_noise_clip: float = 0.0,
         noise_generator: torch.Generator | None = None,
+        actor_gradient: str = "logistic",
     ) -> None:
         """``critic2``, ``target_critic2`` and ``critic2_optimizer`` (all or none): twin critics.
 
         ``target_noise > 0`` (a standard deviation in actor units, clipped to ``+-target_noise_clip``)
-        turns on target-policy smoothing, drawn from ``noise_generator``.
+        turns on target-policy smoothing, drawn from ``noise_generator``. ``actor_gradient="inverting"``
+        replaces the logistic output's derivative in the actor's step by :func:`inverted_logistic_grad`.
         """
         if impl not in UPDATE_IMPLS:
             raise ValueError(f"update_impl must be one of {UPDATE_IMPLS}, got {impl!r}")
+        if actor_gradient not in ACTOR_GRADIENTS:
+            raise ValueError(f"actor_gradient must be one of {ACTOR_GRADIENTS}, got {actor_gradient!r}")
+        self.inverting = actor_gradient == "inverting"
         twin = (critic2, target_critic2, critic2_optimizer)
         if any(x is None for x in twin) and any(x is not None for x in twin):
             raise ValueError("twin critics need critic2, target_critic2 and critic2_optimizer together")
@@ -216,7 +251,8 @@ class DDPGUpdate:
             return UpdateResult(critic_loss, math.nan, td_error)
 
         self.critic.requires_grad_(False)  # the actor's loss must not touch the critic's gradients
-        actor_q = self.critic(torch.cat([obs, self.actor(obs)], dim=1)).mean()
+        action = _InvertedLogistic.apply(self.actor.logits(obs)) if self.inverting else self.actor(obs)
+        actor_q = self.critic(torch.cat([obs, action], dim=1)).mean()
         self.actor_optimizer.zero_grad(set_to_none=False)
         (-actor_q).backward()
         self.actor_optimizer.step()
@@ -261,8 +297,11 @@ class DDPGUpdate:
             grad_first = self.critic.backward(critic_input, work["critic"], self.actor_objective_grad, False)
             # Only the action columns of the critic's first layer lead back to the actor.
             grad_action = torch.mm(grad_first, self.critic.layers[0].weight[:, n_obs:], out=self.grad_action)
-            # Through the logistic output: d sigmoid(z) / dz = sigmoid(z) (1 - sigmoid(z)).
-            grad_logits = grad_action.mul_(action).mul_(1.0 - action)
+            if self.inverting:
+                grad_logits = inverted_logistic_grad(grad_action, action)
+            else:
+                # Through the logistic output: d sigmoid(z) / dz = sigmoid(z) (1 - sigmoid(z)).
+                grad_logits = grad_action.mul_(action).mul_(1.0 - action)
             self.actor.backward(obs, work["actor"], grad_logits, write_grads=True)
         self.actor_optimizer.step()
         return UpdateResult(critic_loss, actor_q, td_error)
