@@ -105,6 +105,9 @@ class _Decision:
     version: int = -1
     trace: list[float] | None = None  # the deciding agent's E summed per action
     delta_sum: float = 0.0  # its D when the decision was taken
+    # Made by observe() for the next observation and not yet handed out by act(). act() must return it
+    # even for an equal but new observation object (a joint learner's team view is built anew per call).
+    unreturned: bool = False
 
     def policy(self) -> np.ndarray:
         weights = np.array(self.weights)
@@ -225,7 +228,8 @@ class GraWoLF(Learner):
     def act(self, agent: str, obs: Any, explore: bool = True) -> int:
         memory = self._memory_of(agent)
         decision = memory.decision
-        if decision is not None and decision.obs is obs:  # observe() decided at this very observation
+        if decision is not None and (decision.unreturned or decision.obs is obs):  # observe() decided already
+            decision.unreturned = False
             return decision.action + self.action_start
         cells = self.features.cells(obs)
         key = cells.tobytes()
@@ -328,7 +332,7 @@ class GraWoLF(Learner):
             if self._decision_rule and key == decision.key:
                 # The paper's rule: the tiles did not change, so no new decision and no update.
                 memory.pending_reward, memory.pending_elapsed = reward, elapsed
-                decision.obs = next_obs
+                decision.obs, decision.unreturned = next_obs, True
                 return {}
         # The actor step and the trace's phi(s, a) leave every Q unchanged (w = W + D E - F): so Q(s, a)
         # here, and Q(s', a') of the next decision below, are the values before the critic step.
@@ -337,6 +341,7 @@ class GraWoLF(Learner):
         if not done:
             time = transition.time + transition.elapsed
             next_decision = self._decide(agent, memory, next_obs, cells, key, time, sample=True)
+            next_decision.unreturned = True
             bootstrap = next_decision.q[next_decision.action]
         elif transition.truncated:
             final = self._look(next_obs)
@@ -473,6 +478,8 @@ class GraWoLF(Learner):
                     "q": list(d.q),
                     "time": d.time,
                 }
+                if d.unreturned:  # only then, so that checkpoints without one stay as they were
+                    saved["unreturned"] = True
             memory[agent] = {
                 "decision": saved,
                 "pending_reward": m.pending_reward,
@@ -534,6 +541,7 @@ class GraWoLF(Learner):
                     [float(x) for x in d["avg_prefs"]],
                     [float(x) for x in d["q"]],
                     float(d["time"]),
+                    unreturned=bool(d.get("unreturned", False)),
                 )  # version -1: gathered again from the restored table
             memory.pending_reward = float(m["pending_reward"])
             memory.pending_elapsed = float(m["pending_elapsed"])

@@ -235,3 +235,26 @@ def test_a_learner_saved_mid_episode_continues_as_the_original():
     play(restored, range(15, 39))
     np.testing.assert_allclose(restored.table, original.table, rtol=1e-12, atol=1e-15)
     assert restored.updates == original.updates > 30
+
+
+def test_a_joint_learner_without_the_decision_rule_acts_as_observe_decided():
+    """A joint learner's team observation is a new array at every call: act() must still hand out the
+    decision observe() made (and bootstrapped from), not draw a second action."""
+    from agents.base import LearnerSpec, Transition
+    from agents.grawolf import Config, build
+
+    obs_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+    spec = LearnerSpec("team", ("team",), obs_space, spaces.Discrete(6), np.random.SeedSequence(3), ("a", "b"))
+    config = Config(decision_rule=False, num_tilings=2, tile_widths=[0.5, 0.5], table_log2=8, time_unit="steps")
+    learner = build(spec, config)
+    learner.start_episode(["team"])
+    rng = np.random.default_rng(0)
+    obs = rng.uniform(-1, 1, 2).astype(np.float32)
+    action = learner.act("team", obs)
+    for step in range(200):
+        next_obs = rng.uniform(-1, 1, 2).astype(np.float32)
+        learner.observe(Transition("team", obs, action, 0.1, next_obs, 1.0, False, False, float(step)))
+        planned = learner._memory_of("team").decision.action
+        action = learner.act("team", next_obs.copy())  # equal, not the same object
+        assert action == planned + learner.action_start, step
+        obs = next_obs
