@@ -8,11 +8,14 @@ A state tree (see :mod:`agents.base`) is split into a JSON skeleton and its arra
 
 Loading reads the header, checks the payload's length and SHA-256 and only then opens it with
 ``numpy.load(allow_pickle=False)``: a truncated, damaged or foreign file is refused with a
-:class:`CheckpointError` naming it, and nothing is ever unpickled. Torch tensors are stored as numpy
-arrays with their dtype and come back as CPU tensors (torch is imported only then), so numpy-only
-learners never need torch. Writing goes to a temporary file in the same directory, is flushed to disk,
-and is renamed over the target: a reader (or a resume after SIGKILL) sees the old file or the new one,
-never half of one.
+:class:`CheckpointError` naming it, and nothing is ever unpickled. The checksum proves the file intact,
+not who wrote it, so the tree is also checked before it is rebuilt (:func:`check_tree`): only the
+node forms the encoder writes, arrays that exist and have allowed dtypes, nesting at most
+:data:`MAX_DEPTH` deep; :func:`check_trainer_state` then checks a trainer checkpoint's own keys.
+Torch tensors are stored as numpy arrays with their dtype and come back as CPU tensors (torch is
+imported only then), so numpy-only learners never need torch. Writing goes to a temporary file in the
+same directory, is flushed to disk, and is renamed over the target: a reader (or a resume after
+SIGKILL) sees the old file or the new one, never half of one.
 
 The module also holds the other file safety of a run directory: :class:`RunLock`, the advisory lock
 (``fcntl.flock`` on ``RUN_DIR/run.lock``) that makes one process at a time its writer;
@@ -135,7 +138,7 @@ def decode_state(data: bytes, name: str) -> dict[str, Any]:
     try:
         header = json.loads(data[len(MAGIC) : end])
         version, digest, size = header["version"], header["sha256"], header["payload_bytes"]
-    except (ValueError, KeyError, TypeError) as err:
+    except (ValueError, KeyError, TypeError, RecursionError) as err:
         raise CheckpointError(f"checkpoint {name} is damaged: unreadable header") from err
     if version != FORMAT_VERSION:
         raise CheckpointError(f"checkpoint {name} has format version {version}; this code reads {FORMAT_VERSION}")
@@ -145,13 +148,190 @@ def decode_state(data: bytes, name: str) -> dict[str, Any]:
     actual = hashlib.sha256(payload).hexdigest()
     if actual != digest:
         raise CheckpointError(f"checkpoint {name} is damaged: checksum {actual[:12]}... != {digest[:12]}...")
+    _check_archive_sizes(payload, name)
     try:
         with np.load(io.BytesIO(payload), allow_pickle=False) as archive:
             arrays = {key: archive[key] for key in archive.files}
-        skeleton = json.loads(arrays.pop("__tree__").tobytes().decode())
+        tree = arrays.pop("__tree__")
+        if tree.dtype != np.uint8 or tree.ndim != 1:
+            raise ValueError(f"its __tree__ is {tree.dtype} of shape {tree.shape}, not the bytes of a JSON text")
+        skeleton = json.loads(tree.tobytes().decode())
+    except RecursionError:  # json.loads recurses once per level: a forged tree can be nested 100 000 deep
+        raise CheckpointError(f"checkpoint {name}: its tree is nested deeper than {MAX_DEPTH} levels") from None
     except (ValueError, KeyError, OSError) as err:
         raise CheckpointError(f"checkpoint {name} is damaged: {err}") from err
+    check_tree(skeleton, arrays, name)
     return _decode(skeleton, arrays)
+
+
+MAX_DEPTH = 64  # nesting of a state tree; the learners' trees are about ten deep
+# numpy dtype kinds an array may have: booleans, integers and floats (no objects, records or datetimes).
+ARRAY_KINDS = frozenset("biufc")
+# torch dtypes a tensor may be rebuilt as, each with the numpy dtype its array must then have.
+TENSOR_DTYPES = {
+    "float16": "float16",
+    "float32": "float32",
+    "float64": "float64",
+    "complex64": "complex64",
+    "complex128": "complex128",
+    "int8": "int8",
+    "int16": "int16",
+    "int32": "int32",
+    "int64": "int64",
+    "uint8": "uint8",
+    "bool": "bool",
+}
+_WRAPPERS = {
+    "__float__": (),
+    "__array__": (),
+    "__scalar__": (),
+    "__tensor__": ("dtype",),
+    "__tuple__": (),
+    "__dict__": (),
+}
+
+
+def check_tree(skeleton: Any, arrays: Mapping[str, np.ndarray], name: str) -> None:
+    """Refuse a state tree the encoder could not have written: a :class:`CheckpointError` naming the field.
+
+    Checked without recursion (a stack), so a deep forgery cannot exhaust Python's stack: at most
+    :data:`MAX_DEPTH` levels, only the node forms of :func:`_encode`, array references that exist in the
+    archive with a dtype of :data:`ARRAY_KINDS`, ``__scalar__`` arrays of shape ``()``, tensors of a dtype
+    in :data:`TENSOR_DTYPES` whose array has the matching numpy dtype, and no archive entries but
+    ``a<N>``.
+    """
+    for key in arrays:
+        if not re.fullmatch(r"a\d+", key):
+            raise CheckpointError(f"checkpoint {name}: unexpected entry {key!r} in its archive")
+    stack: list[tuple[Any, str, int]] = [(skeleton, "root", 0)]
+    while stack:
+        node, where, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise CheckpointError(f"checkpoint {name}: {where}: nested deeper than {MAX_DEPTH} levels")
+        if node is None or isinstance(node, bool | int | str):
+            continue
+        if isinstance(node, float):  # the encoder writes floats as {"__float__": repr}
+            raise CheckpointError(f"checkpoint {name}: {where}: a bare JSON number {node!r}, not a stored float")
+        if isinstance(node, list):
+            stack.extend((v, f"{where}[{i}]", depth + 1) for i, v in enumerate(node))
+            continue
+        if not isinstance(node, dict):  # json.loads gives nothing else; kept for callers with other trees
+            raise CheckpointError(f"checkpoint {name}: {where}: unexpected {type(node).__name__}")
+        tags = [key for key in node if key in _WRAPPERS]
+        if not tags:
+            bad = next((key for key in node if key.startswith("__")), None)
+            if bad is not None:
+                raise CheckpointError(f"checkpoint {name}: {where}: unknown node {bad!r}")
+            stack.extend((v, f"{where}.{k}", depth + 1) for k, v in node.items())
+            continue
+        tag = tags[0]
+        if set(node) != {tag, *_WRAPPERS[tag]}:
+            raise CheckpointError(f"checkpoint {name}: {where}: a {tag} node with keys {sorted(node)}")
+        value = node[tag]
+        if tag == "__float__":
+            try:
+                float(value)
+            except (TypeError, ValueError):
+                raise CheckpointError(f"checkpoint {name}: {where}: {value!r} is not a stored float") from None
+        elif tag in ("__array__", "__scalar__", "__tensor__"):
+            array = _referenced_array(value, arrays, name, where)
+            if tag == "__scalar__" and array.shape != ():
+                raise CheckpointError(f"checkpoint {name}: {where}: a scalar stored as an array of shape {array.shape}")
+            if tag == "__tensor__":
+                dtype = node["dtype"]
+                if not isinstance(dtype, str) or dtype not in TENSOR_DTYPES:
+                    raise CheckpointError(
+                        f"checkpoint {name}: {where}: tensor dtype {dtype!r}; expected one of {sorted(TENSOR_DTYPES)}"
+                    )
+                if array.dtype != np.dtype(TENSOR_DTYPES[dtype]):
+                    raise CheckpointError(
+                        f"checkpoint {name}: {where}: a {dtype} tensor stored as a {array.dtype} array"
+                    )
+        elif tag == "__tuple__":
+            if not isinstance(value, list):
+                raise CheckpointError(f"checkpoint {name}: {where}: a tuple node holding {type(value).__name__}")
+            stack.extend((v, f"{where}[{i}]", depth + 1) for i, v in enumerate(value))
+        else:  # __dict__: [key, value] pairs
+            if not isinstance(value, list):
+                raise CheckpointError(f"checkpoint {name}: {where}: a dict node holding {type(value).__name__}")
+            for i, item in enumerate(value):
+                if not (isinstance(item, list) and len(item) == 2 and isinstance(item[0], str | int)) or isinstance(
+                    item[0], bool
+                ):
+                    raise CheckpointError(
+                        f"checkpoint {name}: {where}: entry {i} is not a [str or int key, value] pair"
+                    )
+                stack.append((item[1], f"{where}[{item[0]!r}]", depth + 1))
+
+
+def _referenced_array(index: Any, arrays: Mapping[str, np.ndarray], name: str, where: str) -> np.ndarray:
+    if isinstance(index, bool) or not isinstance(index, int) or f"a{index}" not in arrays:
+        raise CheckpointError(f"checkpoint {name}: {where}: refers to array {index!r}, which the file does not hold")
+    array = arrays[f"a{index}"]
+    if array.dtype.kind not in ARRAY_KINDS:
+        raise CheckpointError(
+            f"checkpoint {name}: {where}: array of dtype {array.dtype}; expected booleans, integers or floats"
+        )
+    return array
+
+
+def _check_archive_sizes(payload: bytes, name: str) -> None:
+    """Refuse an archive whose members would inflate far beyond the file (the encoder stores them raw)."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(io.BytesIO(payload)) as archive:
+            inflated = sum(info.file_size for info in archive.infolist())
+    except (zipfile.BadZipFile, ValueError, OSError) as err:
+        raise CheckpointError(f"checkpoint {name} is damaged: {err}") from err
+    if inflated > 2 * len(payload) + (1 << 20):
+        raise CheckpointError(
+            f"checkpoint {name}: its archive inflates to {inflated} bytes from {len(payload)}; this code writes "
+            "uncompressed archives only"
+        )
+
+
+def check_trainer_state(state: Any, name: str | os.PathLike) -> dict[str, Any]:
+    """``state`` if it has the keys and value types of a trainer checkpoint, else a CheckpointError naming
+    the file and the key (``kind``, ``episode``, ``config``, ``learners``, ``metrics_bytes``, ``csv_columns``)."""
+
+    def refuse(key: str, expected: str, value: Any) -> CheckpointError:
+        return CheckpointError(f"checkpoint {name}: {key}: expected {expected}, got {_shown(value)}")
+
+    if not isinstance(state, dict) or state.get("kind") != "marl-trainer":
+        raise CheckpointError(f"checkpoint {name} is not a trainer checkpoint (no kind: marl-trainer)")
+    missing = [k for k in ("episode", "learners", "metrics_bytes", "csv_columns") if k not in state]
+    if missing:
+        raise CheckpointError(f"checkpoint {name}: {missing[0]}: missing; a trainer checkpoint has it")
+    episode = state["episode"]
+    if isinstance(episode, bool) or not isinstance(episode, int) or episode < 0:
+        raise refuse("episode", "an integer >= 0", episode)
+    if state.get("config") is not None and not isinstance(state["config"], dict):
+        raise refuse("config", "a mapping", state["config"])
+    learners = state["learners"]
+    if not isinstance(learners, dict):
+        raise refuse("learners", "a mapping of learner name to state", learners)
+    for key, value in learners.items():
+        if not isinstance(key, str) or not isinstance(value, dict):
+            raise refuse(f"learners.{key}", "a mapping of learner state", value)
+    sizes = state["metrics_bytes"]
+    if not isinstance(sizes, dict):
+        raise refuse("metrics_bytes", "a mapping of file name to size", sizes)
+    for key, value in sizes.items():
+        if not isinstance(key, str) or isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise refuse(f"metrics_bytes.{key}", "a size in bytes >= 0", value)
+    columns = state["csv_columns"]
+    if not isinstance(columns, dict):
+        raise refuse("csv_columns", "a mapping of file name to columns", columns)
+    for key, value in columns.items():
+        if not isinstance(value, list) or not all(isinstance(c, str) for c in value):
+            raise refuse(f"csv_columns.{key}", "a list of column names", value)
+    return state
+
+
+def _shown(value: Any) -> str:
+    text = repr(value)
+    return f"{text[:60]}... ({type(value).__name__})" if len(text) > 60 else f"{text} ({type(value).__name__})"
 
 
 def save(path: str | os.PathLike, state: Mapping[str, Any]) -> Path:
@@ -261,7 +441,12 @@ class RunLock:
         """Take the lock (creating the run directory if needed), or raise :class:`RunLockedError`."""
         if self._fd is not None or fcntl is None:
             return self
-        self.run_dir.mkdir(parents=True, exist_ok=True)
+        if self.run_dir.exists() and not self.run_dir.is_dir():
+            raise ValueError(f"run directory {self.run_dir} is a file, not a directory; choose another --out")
+        try:
+            self.run_dir.mkdir(parents=True, exist_ok=True)
+        except (FileExistsError, NotADirectoryError) as err:  # a parent is a file
+            raise ValueError(f"run directory {self.run_dir} cannot be created: {err.strerror}") from err
         fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
