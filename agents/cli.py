@@ -35,8 +35,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except (ValueError, TypeError, FileNotFoundError) as err:
-        print(f"marl {args.command}: error: {err}", file=sys.stderr)
+        print(f"marl {args.command}: error: {one_line(err)}", file=sys.stderr)
         return 2
+
+
+def one_line(err: BaseException) -> str:
+    """An error's message on one line: a message quoting a library's several lines (PyYAML, Ray) or a
+    file's content must not spread a single error over the terminal."""
+    return " ".join(str(err).split()) or type(err).__name__
 
 
 if __name__ == "__main__":

@@ -104,29 +104,113 @@ class RunConfig:
 DEFAULT_CONFIG = "grawolf_reach_circle.yaml"
 
 
-def unshare(data: Any) -> Any:
+MAX_CONFIG_VALUES = 1_000_000  # values a config may expand to (YAML aliases multiply them)
+
+
+def unshare(data: Any, _budget: list[int] | None = None) -> Any:
     """``data`` with every mapping and list rebuilt, so no two places share one object.
 
     ``yaml.safe_load`` returns the very same dict for an anchor and each of its aliases, and
     ``copy.deepcopy`` keeps such sharing (its memo maps one object to one copy), so both would let a
     change to one learner's ``config`` show up in the other's. Scalars are immutable and kept as they are.
+    A ConfigError if the copies would exceed :data:`MAX_CONFIG_VALUES` values: a few lines of nested
+    aliases (a "billion laughs") would otherwise expand until memory runs out.
     """
+    budget = [MAX_CONFIG_VALUES] if _budget is None else _budget
+    budget[0] -= 1
+    if budget[0] < 0:
+        raise ConfigError(f"the config expands to more than {MAX_CONFIG_VALUES} values (nested YAML aliases?)")
     if isinstance(data, Mapping):
-        return {key: unshare(value) for key, value in data.items()}
+        return {key: unshare(value, budget) for key, value in data.items()}
     if isinstance(data, list):
-        return [unshare(value) for value in data]
+        return [unshare(value, budget) for value in data]
     if isinstance(data, tuple):
-        return tuple(unshare(value) for value in data)
+        return tuple(unshare(value, budget) for value in data)
     return data
 
 
+class _StrictLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses a mapping holding one key twice.
+
+    Plain ``safe_load`` keeps the last of two equal keys silently, so a config with ``seed: 1`` and, further
+    down, ``seed: 2`` trains seed 2 while its reader sees seed 1. Merge keys (``<<: *base``) still override
+    the merged mapping's keys, as YAML means them to.
+    """
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        if isinstance(node, yaml.MappingNode):
+            seen: dict[Any, int] = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                line = key_node.start_mark.line + 1
+                try:
+                    if key in seen:
+                        raise DuplicateKeyError(key, line, seen[key])
+                    seen[key] = line
+                except TypeError:  # an unhashable key: the base constructor reports it
+                    continue
+        return super().construct_mapping(node, deep=deep)
+
+
+class DuplicateKeyError(yaml.YAMLError):
+    """A YAML mapping with one key twice (line numbers 1-based)."""
+
+    def __init__(self, key: Any, line: int, first: int) -> None:
+        self.key, self.line, self.first = key, line, first
+        where = f"line {line}" + (f" (first on line {first})" if first != line else "")
+        super().__init__(f"{where}: duplicate key {key!r}; a mapping takes each key once")
+
+
+def safe_load_strict(text: str) -> Any:
+    """``yaml.safe_load`` that refuses duplicate mapping keys (:class:`DuplicateKeyError`)."""
+    return yaml.load(text, Loader=_StrictLoader)  # a SafeLoader subclass: no object tags
+
+
+def _yaml_problem(err: yaml.YAMLError) -> str:
+    """One line for a YAML error: what is wrong and where (PyYAML's own text spans several lines)."""
+    if isinstance(err, DuplicateKeyError):
+        return str(err)
+    mark = getattr(err, "problem_mark", None)
+    problem = getattr(err, "problem", None) or getattr(err, "context", None)
+    if problem and mark is not None:
+        return f"line {mark.line + 1}, column {mark.column + 1}: {problem}"
+    return " ".join(str(err).split())
+
+
 def read_yaml(path: str | Path) -> dict[str, Any]:
-    """The mapping in a YAML file (safe_load, aliases expanded into copies), or a ConfigError naming the file."""
+    """The mapping in a YAML file (safe_load, aliases expanded into copies), or a ConfigError naming the file.
+
+    A directory, a file that is not UTF-8 text, YAML with a key given twice and YAML that is not a mapping
+    are each refused with the file named; a missing file stays a FileNotFoundError.
+    """
     path = Path(path)
+    if path.is_dir():
+        raise ConfigError(
+            f"{path}: is a directory; expected a YAML run config file (e.g. configs/reach_circle/grawolf.yaml)"
+        )
     try:
-        data = unshare(yaml.safe_load(path.read_text()))
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot be read: {err.strerror or err}") from err
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ConfigError(
+            f"{path}: not UTF-8 text (byte 0x{raw[err.start]:02x} at offset {err.start}); a run config is a YAML "
+            "text file in UTF-8"
+        ) from None
+    try:
+        data = unshare(safe_load_strict(text))
     except yaml.YAMLError as err:
-        raise ConfigError(f"{path}: not valid YAML: {err}") from err
+        raise ConfigError(f"{path}: not valid YAML: {_yaml_problem(err)}") from err
+    except RecursionError:  # PyYAML composes nested nodes recursively
+        raise ConfigError(f"{path}: not a usable YAML config: nested too deeply") from None
+    except ConfigError as err:  # unshare's budget: name the file
+        raise ConfigError(f"{path}: {err}") from None
     if data is None:
         data = {}
     if not isinstance(data, dict):
@@ -142,23 +226,122 @@ def default_config_text(name: str = DEFAULT_CONFIG) -> str:
 
 
 def load_run_config(
-    path: str | Path | None = None, overrides: Sequence[str] = (), data: Mapping[str, Any] | None = None
+    path: str | Path | None = None,
+    overrides: Sequence[str] = (),
+    data: Mapping[str, Any] | None = None,
+    *,
+    trust_code: bool = True,
 ) -> RunConfig:
-    """A validated :class:`RunConfig` from a YAML file (None: the embedded default) plus ``--set`` overrides."""
+    """A validated :class:`RunConfig` from a YAML file (None: the embedded default) plus ``--set`` overrides.
+
+    ``trust_code``: the caller vouches for this config (a file the user named, a mapping the program
+    built), so a ``module:callable`` ``env.id`` in it may run, here and for the rest of the process (see
+    :func:`trust_env_id`). With ``trust_code=False`` such an id is refused (:class:`UntrustedConfigError`)
+    unless it was vouched for already; read a run directory's config with :func:`load_run_dir_config`.
+    """
     if data is not None:
         raw, source = copy.deepcopy(unshare(data)), "<config>"
     elif path is None:
-        raw, source = unshare(yaml.safe_load(default_config_text())), f"<embedded {DEFAULT_CONFIG}>"
+        raw, source = unshare(safe_load_strict(default_config_text())), f"<embedded {DEFAULT_CONFIG}>"
     else:
         raw, source = read_yaml(path), str(path)
     if overrides:
         raw = apply_overrides(raw, overrides)
         source = f"{source} (with --set {' '.join(overrides)})"
-    return run_config_from_dict(raw, source)
+    config = run_config_from_dict(raw, source)
+    check_env_trust(config.env.id, source, trust_code)
+    return config
+
+
+def load_run_dir_config(run_dir: str | Path, *, trust_config: bool = False) -> RunConfig:
+    """The config a run directory records (``RUN_DIR/config.yaml``), for evaluating, resuming or replaying it.
+
+    A run directory may come from someone else (a shared drive, a download), so its config is data, not
+    code: a ``module:callable`` ``env.id`` in it is refused with :class:`UntrustedConfigError` unless
+    ``trust_config`` (the CLI's ``--trust-config``) or this process already trusts that id (it named a
+    config with it). Registered env ids always load. FileNotFoundError if there is no ``config.yaml``.
+    """
+    run_dir = Path(run_dir)
+    path = run_dir / "config.yaml"
+    if not path.is_file():
+        raise FileNotFoundError(f"{run_dir} is not a run directory (written by marl train): it has no config.yaml")
+    return load_run_config(path, trust_code=trust_config)
+
+
+# -- env ids: which run code, and who may name them --------------------------------------------------
+class UntrustedConfigError(ConfigError):
+    """A config from a run directory names code to run (a ``module:callable`` env id) and is not trusted."""
+
+
+# ``module:callable`` ids that are this package's own envs: they run nothing a user did not install with it.
+OWN_ENV_ENTRY_POINTS = frozenset({"agents.matrix_game:parallel_env"})
+
+# The ``module:callable`` env ids this process was given in a config it trusts; see :func:`trust_env_id`.
+_trusted_env_ids: set[str] = set()
+
+
+def is_code_env_id(env_id: str) -> bool:
+    """Whether ``env_id`` names code to import and call (``module:callable``) rather than a registered env.
+
+    marl_envs names and ids and PettingZoo registry ids (which contain no ``:``) are registered; so are
+    the registered envs' own entry points (``marl_envs.reach_circle_v0:parallel_env``) and
+    :data:`OWN_ENV_ENTRY_POINTS`. Every other ``module:callable`` is code.
+    """
+    if ":" not in env_id or env_id in OWN_ENV_ENTRY_POINTS:
+        return False
+    from marl_envs.registration import ENVS
+
+    return env_id not in {f"{entry.module}:parallel_env" for entry in ENVS}
+
+
+def trust_env_id(env_id: str) -> None:
+    """Let ``module:callable`` env id ``env_id`` run in this process, also from run directories.
+
+    Called for every config loaded with ``trust_code=True``: a user who named a config with
+    ``mypkg.envs:make_env`` vouched for that callable, so the runs trained from it can be resumed and
+    evaluated without ``--trust-config``. The sweep and reproduce workers get the same set
+    (:func:`trusted_env_ids`), as they serve the same command.
+    """
+    if is_code_env_id(env_id):
+        _trusted_env_ids.add(env_id)
+
+
+def trusted_env_ids() -> frozenset[str]:
+    """The ``module:callable`` env ids this process trusts (for handing on to worker processes)."""
+    return frozenset(_trusted_env_ids)
+
+
+def check_env_trust(env_id: str, source: str, trusted: bool) -> None:
+    """The one trust rule for env ids: trust a config's ``module:callable`` id, or refuse it.
+
+    ``trusted``: the caller vouches for the config ``source``; its code id is remembered
+    (:func:`trust_env_id`). Otherwise a code id not trusted already is an :class:`UntrustedConfigError`
+    naming the file and saying how to trust it. Registered ids pass either way.
+    """
+    if not is_code_env_id(env_id):
+        return
+    if trusted:
+        trust_env_id(env_id)
+        return
+    if env_id in _trusted_env_ids:
+        return
+    from marl_envs.registration import ENVS
+
+    known = ", ".join(entry.name for entry in ENVS)
+    raise UntrustedConfigError(
+        f"{source}: env.id: {env_id!r} is a module:callable id, which imports and runs that code; a run "
+        "directory's config is not trusted to name code: pass --trust-config if you trust whoever wrote it "
+        f"(registered env ids such as {known} and PettingZoo registry ids need no flag)"
+    )
 
 
 def run_config_from_dict(raw: Mapping[str, Any], source: str) -> RunConfig:
+    """A validated :class:`RunConfig` from plain data; ``source`` (the file) goes into every error."""
     config = from_dict(RunConfig, raw, source)
+    check_run_name(config.name, f"{source}: name")
+    for i, episode in enumerate(config.checkpoint.keep_at):
+        if episode < 1:
+            raise ConfigError(f"{source}: checkpoint.keep_at[{i}]: expected a training episode >= 1, got {episode}")
     if not config.learners:
         raise ConfigError(f"{source}: learners: expected at least one learner")
     for name, entry in config.learners.items():
@@ -190,6 +373,26 @@ def run_config_from_dict(raw: Mapping[str, Any], source: str) -> RunConfig:
                 )
             owners[agent] = name
     return config
+
+
+def check_run_name(name: str, where: str = "name") -> str:
+    """``name`` if it is a usable run name: the default run directory is ``runs/<name>``, so a name is one
+    path component: not empty, no ``/`` or ``\\``, no ``..``, no control characters."""
+    problem = None
+    if not name.strip():
+        problem = "it is empty"
+    elif "/" in name or "\\" in name:
+        problem = "it holds a path separator"
+    elif ".." in name:
+        problem = "it holds '..'"
+    elif any(ord(c) < 32 or ord(c) == 127 for c in name):
+        problem = "it holds a control character"
+    if problem is not None:
+        raise ConfigError(
+            f"{where}: {name!r} is not a run name ({problem}); a run name is one folder name under runs/, "
+            "e.g. grawolf_reach_circle (choose the directory itself with --out)"
+        )
+    return name
 
 
 def to_dict(config: Any) -> dict[str, Any]:
@@ -241,9 +444,9 @@ def apply_overrides(raw: Mapping[str, Any], overrides: Sequence[str]) -> dict[st
         if not sep or not key:
             raise ConfigError(f"--set {item!r}: expected key=value, e.g. train.episodes=100")
         try:
-            value = yaml.safe_load(text) if text else ""
+            value = safe_load_strict(text) if text else ""
         except yaml.YAMLError as err:
-            raise ConfigError(f"--set {item!r}: the value is not valid YAML: {err}") from err
+            raise ConfigError(f"--set {item!r}: the value is not valid YAML: {_yaml_problem(err)}") from err
         _set_path(result, key.split("."), value, item)
     return result
 

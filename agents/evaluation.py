@@ -25,7 +25,15 @@ from pathlib import Path
 from typing import Any
 
 from agents.checkpoint import RunLock
-from agents.config import DISPLAY_KEYS, LearnerEntry, RunConfig, config_differences, load_run_config
+from agents.config import (
+    DISPLAY_KEYS,
+    LearnerEntry,
+    RunConfig,
+    config_differences,
+    load_run_dir_config,
+    read_yaml,
+    run_config_from_dict,
+)
 from agents.random_learner import Config as RandomConfig
 from agents.trainer import Runner, Trainer, checkpoint_at, evaluate_runner, latest_checkpoint
 
@@ -69,14 +77,18 @@ def policy_config(
     random: Sequence[str] = (),
     fresh: Sequence[str] = (),
     scripted: Mapping[str, str] | None = None,
+    *,
+    trust_config: bool = False,
 ) -> tuple[RunConfig, Path]:
     """The run's config with every learner frozen at ``checkpoint``, except ``random``, ``fresh`` and
     ``scripted`` ones (``{learner or agent: scripted policy name}``, played by the env's scripted policy).
 
-    Returns the config and the checkpoint file used.
+    The run's ``config.yaml`` is read with :func:`agents.config.load_run_dir_config`: a
+    ``module:callable`` env id in it is refused unless ``trust_config`` (``--trust-config``) or this
+    process trusts that id. Returns the config and the checkpoint file used.
     """
     run_dir = Path(run_dir)
-    config = load_run_config(run_dir / "config.yaml")
+    config = load_run_dir_config(run_dir, trust_config=trust_config)
     path = resolve_checkpoint(run_dir, checkpoint).resolve()
     random_names = set(learner_names(config, random))
     fresh_names = set(learner_names(config, fresh))
@@ -175,14 +187,17 @@ def challenge(
     config.train.episodes = episodes
     config.eval.every = 0
     if run_dir is not None and (Path(run_dir) / "config.yaml").exists():
-        existing = load_run_config(Path(run_dir) / "config.yaml")
+        # Read only to compare (nothing of it runs): the caller's config is the one that may name code.
+        existing_path = Path(run_dir) / "config.yaml"
+        existing = run_config_from_dict(read_yaml(existing_path), str(existing_path))
         changed = config_differences(existing, config, ignore=("train.episodes", *DISPLAY_KEYS))
         if changed:
             raise ValueError(
                 f"{run_dir} holds another challenge (its config differs in {', '.join(changed)}); choose another "
                 "--out, or remove that directory"
             )
-        trainer = Trainer.resume(run_dir, episodes=episodes, progress=progress, lock=lock)
+        # It is the caller's config (env id included), which the caller trusts.
+        trainer = Trainer.resume(run_dir, episodes=episodes, progress=progress, lock=lock, trust_config=True)
     else:
         trainer = Trainer(config, run_dir, progress=progress, lock=lock)
     result = trainer.run()

@@ -42,19 +42,30 @@ def run_jobs_on_ray(
         import ray
     except ImportError as err:
         raise RuntimeError(INSTALL_HINT) from err
+    from agents.config import trusted_env_ids
+    from agents.sweep import job_error
 
     address = address or os.environ.get("RAY_ADDRESS") or None
     started_here = False
     if not ray.is_initialized():
         if address:
-            ray.init(address=address, log_to_driver=False)
+            try:
+                ray.init(address=address, log_to_driver=False)
+            except (ConnectionError, RuntimeError, ValueError, TimeoutError) as err:
+                # Ray reports a missing cluster as a ConnectionError with several lines of advice.
+                first = next((line.strip() for line in str(err).splitlines() if line.strip()), type(err).__name__)
+                raise ValueError(
+                    f"--address {address}: no Ray cluster could be reached ({first}); start one with "
+                    "`ray start --head`, or leave --address out for a private local Ray"
+                ) from err
         else:
             # A private head for this sweep: no dashboard unless asked, and then on loopback only.
             ray.init(num_cpus=workers, include_dashboard=dashboard, dashboard_host="127.0.0.1", log_to_driver=False)
         started_here = True
     try:
         task = ray.remote(num_cpus=1, max_retries=0)(_timed).options(name=getattr(fn, "__name__", "job"))
-        refs = {task.remote(fn, job): index for index, job in enumerate(jobs)}
+        trusted = sorted(trusted_env_ids())  # the tasks serve this command: they trust what it trusts
+        refs = {task.remote(fn, job, trusted): index for index, job in enumerate(jobs)}
         results: list[Any] = [None] * len(jobs)
         pending = list(refs)
         while pending:
@@ -66,6 +77,11 @@ def run_jobs_on_ray(
                 except Exception as err:
                     for other in pending:
                         ray.cancel(other, force=True)
+                    # A task's error comes back as a RayTaskError that is also an instance of the original
+                    # class: bad input stays a one-line ValueError / TypeError, anything else a RuntimeError.
+                    if isinstance(err, ValueError | TypeError | FileNotFoundError):
+                        cause = getattr(err, "cause", None) or err
+                        raise job_error(index, jobs[index], cause) from err
                     raise RuntimeError(f"job {index} ({jobs[index]!r}) failed on Ray: {err}") from err
                 results[index] = result
                 if on_done is not None:
@@ -76,9 +92,13 @@ def run_jobs_on_ray(
             ray.shutdown()
 
 
-def _timed(fn: Callable[[Any], Any], job: Any) -> tuple[Any, float]:
+def _timed(fn: Callable[[Any], Any], job: Any, trusted: Sequence[str] = ()) -> tuple[Any, float]:
     import time
 
+    from agents.config import trust_env_id
+
+    for env_id in trusted:
+        trust_env_id(env_id)
     started = time.perf_counter()
     result = fn(job)
     return result, time.perf_counter() - started

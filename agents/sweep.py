@@ -68,8 +68,11 @@ def run_jobs(
             with ``workers`` CPUs).
 
     A job that raises stops the sweep: the remaining queued jobs are cancelled and the error is re-raised
-    with the job named (a RuntimeError; a RunLockedError stays one, so the CLI reports it in one line).
-    Ctrl-C (KeyboardInterrupt) cancels the queued jobs, ends the running ones and is re-raised.
+    with the job named: a bad value (ValueError, TypeError, FileNotFoundError: a RunLockedError, an env's
+    refusal of its ``env.kwargs``) as the same kind, so the CLI reports it in one line; anything else,
+    a bug, as a RuntimeError with its traceback. Ctrl-C (KeyboardInterrupt) cancels the queued jobs, ends
+    the running ones and is re-raised. The workers trust the ``module:callable`` env ids this process
+    trusts (:func:`agents.config.trusted_env_ids`): they serve the same command.
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
@@ -88,9 +91,14 @@ def run_jobs(
             if on_done is not None:
                 on_done(index, job, results[index], time.perf_counter() - started)
         return results
+    from agents.config import trusted_env_ids
+
     context = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(
-        max_workers=min(workers, len(jobs)), mp_context=context, initializer=_worker_start, initargs=(os.getpid(),)
+        max_workers=min(workers, len(jobs)),
+        mp_context=context,
+        initializer=_worker_start,
+        initargs=(os.getpid(), sorted(trusted_env_ids())),
     )
     with pool:
         started: dict[Future, tuple[int, float]] = {}
@@ -110,6 +118,10 @@ def run_jobs(
                         for other in pending:
                             other.cancel()
                         raise RunLockedError(f"job {index} ({_label(jobs[index])}): {err}") from err
+                    except (ValueError, TypeError, FileNotFoundError) as err:  # bad input, not a bug: one line
+                        for other in pending:
+                            other.cancel()
+                        raise job_error(index, jobs[index], err) from err
                     except BaseException as err:
                         for other in pending:
                             other.cancel()
@@ -126,12 +138,24 @@ def _label(job: Any) -> Any:
     return job.get("label", job) if isinstance(job, dict) else job
 
 
-def _worker_start(parent: int) -> None:
-    """A pool worker's initializer: end this worker when the sweep that started it ends.
+def job_error(index: int, job: Any, err: BaseException) -> Exception:
+    """The error of a failed job for the caller: a ValueError, TypeError or FileNotFoundError stays that
+    kind (so the CLI prints it as one line) with the job named; FileNotFoundError becomes a ValueError."""
+    message = f"job {index} ({_label(job)}): {err}"
+    return TypeError(message) if isinstance(err, TypeError) else ValueError(message)
+
+
+def _worker_start(parent: int, trusted: Sequence[str] = ()) -> None:
+    """A pool worker's initializer: end this worker when the sweep that started it ends, and trust the
+    ``module:callable`` env ids the sweep's process trusts.
 
     Without it, ``kill -9`` of a sweep leaves its workers training (and writing run directories) with
     nobody to collect their results, and a rerun of the sweep would find those runs locked.
     """
+    from agents.config import trust_env_id
+
+    for env_id in trusted:
+        trust_env_id(env_id)
     # Ctrl-C is the parent's to handle (it ends the workers); a trainer running in the worker still
     # installs its own handler for the run, so a run stops cleanly after its episode if it gets one.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -198,9 +222,19 @@ def print_progress(total: int, stream: Any = None) -> Callable[[int, Any, Any, f
 
 
 # -- seed and grid sweeps of a training config (`marl sweep`) ------------------------------------------
+MAX_SEEDS = 100_000  # seeds one sweep may list: each is a training run
+
+
 def parse_seeds(text: str) -> list[int]:
-    """Seeds from ``"0-9"``, ``"0,3,7"``, ``"5"`` or a mix (``"0-2,7"``), in order, without repeats."""
+    """Seeds from ``"0-9"``, ``"0,3,7"``, ``"5"`` or a mix (``"0-2,7"``), in order, without repeats.
+
+    Linear in the number of seeds (a set remembers the ones seen); a text listing more than
+    :data:`MAX_SEEDS` (repeats included) is refused before its seeds are enumerated, so ``0-100000000`` is an
+    error at once, not a parse that never ends.
+    """
     seeds: list[int] = []
+    seen: set[int] = set()
+    listed = 0
     for part in text.split(","):
         part = part.strip()
         try:
@@ -210,12 +244,18 @@ def parse_seeds(text: str) -> list[int]:
                     raise ValueError
                 values = range(first, last + 1)
             else:
-                values = [int(part)]
+                values = range(int(part), int(part) + 1)
         except ValueError:
             raise ValueError(f"--seeds: {part!r} is not a seed or a range like 0-9 (in {text!r})") from None
-        seeds.extend(v for v in values if v not in seeds)
-    if any(s < 0 for s in seeds):
-        raise ValueError(f"--seeds: seeds must be non-negative, got {text!r}")
+        if values.start < 0:
+            raise ValueError(f"--seeds: seeds must be non-negative, got {text!r}")
+        listed += len(values)  # repeats count too: the work below is bounded by what the text lists
+        if listed > MAX_SEEDS:
+            raise ValueError(f"--seeds: {text!r} lists more than {MAX_SEEDS} seeds; each seed is a training run")
+        for value in values:
+            if value not in seen:
+                seen.add(value)
+                seeds.append(value)
     return seeds
 
 
@@ -268,13 +308,15 @@ def run_state(run_dir: str | Path, config: Any) -> str:
     the keys. A run of the same config with a smaller budget than planned resumes up to the planned one
     (the resumed run ends exactly as a fresh one would); a finished run is skipped.
     """
-    from agents.config import DISPLAY_KEYS, config_differences, load_run_config
+    from agents.config import DISPLAY_KEYS, config_differences, read_yaml, run_config_from_dict
     from agents.trainer import latest_checkpoint
 
     run_dir = Path(run_dir)
-    if not (run_dir / "config.yaml").exists():
+    path = run_dir / "config.yaml"
+    if not path.exists():
         return "new"
-    existing = load_run_config(run_dir / "config.yaml")
+    # Read only to compare with the planned config: nothing of it runs, so no trust question arises.
+    existing = run_config_from_dict(read_yaml(path), str(path))
     changed = config_differences(existing, config, ignore=("train.episodes", *DISPLAY_KEYS))
     if changed:
         raise ValueError(
@@ -296,14 +338,15 @@ def run_state(run_dir: str | Path, config: Any) -> str:
 
 def run_is_finished(run_dir: str | Path) -> bool:
     """True when the run directory holds the checkpoint of its last training episode."""
-    from agents.config import load_run_config
+    from agents.config import read_yaml, run_config_from_dict
     from agents.trainer import latest_checkpoint
 
     run_dir = Path(run_dir)
+    path = run_dir / "config.yaml"
     newest = latest_checkpoint(run_dir)
-    if newest is None or not (run_dir / "config.yaml").exists():
+    if newest is None or not path.exists():
         return False
-    return int(newest.stem.split("_")[1]) >= load_run_config(run_dir / "config.yaml").train.episodes
+    return int(newest.stem.split("_")[1]) >= run_config_from_dict(read_yaml(path), str(path)).train.episodes
 
 
 def train_run(job: dict[str, Any]) -> dict[str, Any]:
@@ -325,7 +368,10 @@ def train_run(job: dict[str, Any]) -> dict[str, Any]:
             status = "skipped (finished)"
         else:
             if state == "resume":
-                trainer = Trainer.resume(run_dir, episodes=config.train.episodes, progress=False, lock=lock)
+                # run_state found config.yaml to be this job's config, which the user named: trusted.
+                trainer = Trainer.resume(
+                    run_dir, episodes=config.train.episodes, progress=False, lock=lock, trust_config=True
+                )
                 status = "resumed"
             else:
                 trainer = Trainer(config, run_dir, progress=False, lock=lock)

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import inspect
 import itertools
 import json
 import math
@@ -34,6 +35,7 @@ import signal
 import sys
 import threading
 import time as walltime
+import typing
 import zlib
 from collections import deque
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -53,7 +55,7 @@ from agents.config import (
     RunConfig,
     config_differences,
     dump_yaml,
-    load_run_config,
+    load_run_dir_config,
     run_config_from_dict,
     to_dict,
 )
@@ -65,28 +67,120 @@ METRICS_FILES = ("metrics.jsonl", "episodes.csv", "evaluations.csv")
 
 # -- envs -------------------------------------------------------------------------------------------
 def make_env(env_id: str, kwargs: Mapping[str, Any] | None = None) -> Any:
-    """A ParallelEnv from ``module:callable``, a marl_envs name (``reach_circle``) or a PettingZoo registry id."""
+    """A ParallelEnv from a marl_envs name (``reach_circle``), a PettingZoo registry id or ``module:callable``.
+
+    Which ids a config may name is decided when it is loaded (:func:`agents.config.check_env_trust`);
+    this builds the env. Errors name what is wrong: an unknown id lists the known ones, a
+    ``module:callable`` that cannot be imported, is not callable or returns something other than a
+    ParallelEnv is named, a keyword the env does not take is listed with the ones it does
+    (``env.kwargs.latncy: ...``), and the env's own ValueError or TypeError for a value comes through with
+    ``env.kwargs:`` in front.
+    """
     kwargs = dict(kwargs or {})
-    if ":" in env_id:
-        module_name, _, attr = env_id.partition(":")
-        try:
-            factory = getattr(importlib.import_module(module_name), attr)
-        except (ImportError, AttributeError) as err:
-            raise ValueError(f"env {env_id!r}: cannot import {attr!r} from module {module_name!r}: {err}") from err
-        return factory(**kwargs)
+    factory, label = _env_factory(env_id)
+    if factory is None:  # a PettingZoo registry id: pettingzoo.make resolves and builds it
+        import pettingzoo
+
+        def factory(**kw: Any) -> Any:
+            return pettingzoo.make("parallel", env_id, **kw)
+
+    else:
+        accepted = _accepted_arguments(factory)
+        unknown = [key for key in kwargs if accepted is not None and key not in accepted]
+        if unknown:
+            raise TypeError(
+                f"env.kwargs.{unknown[0]}: {label} takes no argument {unknown[0]!r}; "
+                f"expected one of {sorted(accepted or ())}"
+            )
+    try:
+        env = factory(**kwargs)
+    except ValueError as err:  # the env's own check of a value: say which config key it came from
+        raise ValueError(f"env.kwargs: {label}: {err}") from err
+    except TypeError as err:
+        raise TypeError(f"env.kwargs: {label}: {err}") from err
+    if not _is_parallel_env(env):
+        raise TypeError(
+            f"env {env_id!r}: {label} returned {type(env).__name__}, not a PettingZoo ParallelEnv (an object with "
+            "possible_agents, reset, step, observation_space and action_space)"
+        )
+    return env
+
+
+def _env_factory(env_id: str) -> tuple[Callable[..., Any] | None, str]:
+    """The callable that builds ``env_id`` and a name for it in errors; None for a PettingZoo registry id."""
     import pettingzoo
 
     import marl_envs
     from marl_envs.registration import find_env
 
-    with contextlib.suppress(ValueError):
-        return importlib.import_module(find_env(env_id).module).parallel_env(**kwargs)
+    if ":" in env_id:
+        module_name, _, attr = env_id.partition(":")
+        if not module_name or not attr:
+            raise ValueError(f"env {env_id!r}: expected module:callable, e.g. mypkg.envs:parallel_env")
+        try:
+            module = importlib.import_module(module_name)
+        except ImportError as err:
+            raise ValueError(f"env {env_id!r}: cannot import module {module_name!r}: {err}") from err
+        factory = getattr(module, attr, None)
+        if factory is None:
+            raise ValueError(f"env {env_id!r}: module {module_name!r} has no {attr!r}")
+        if not callable(factory):
+            raise TypeError(
+                f"env {env_id!r}: {module_name}.{attr} is a {type(factory).__name__}, not a callable returning a "
+                "PettingZoo ParallelEnv"
+            )
+        return factory, env_id
+    try:
+        entry = find_env(env_id)
+    except ValueError:
+        entry = None
+    if entry is not None:
+        return importlib.import_module(entry.module).parallel_env, entry.name
     if env_id in pettingzoo.parallel_registry:
-        return pettingzoo.make("parallel", env_id, **kwargs)
+        return None, env_id
     known = ", ".join(e.name for e in marl_envs.ENVS)
     raise ValueError(
         f"unknown env {env_id!r}: expected a marl_envs env ({known}), a PettingZoo parallel registry id, "
         "or module:callable"
+    )
+
+
+def _accepted_arguments(factory: Callable[..., Any]) -> set[str] | None:
+    """The keyword arguments ``factory`` takes, or None where its signature does not say.
+
+    A ``def parallel_env(**kwargs) -> SomeEnv`` (the PettingZoo convention) passes everything on to the
+    class its return annotation names, so that class's constructor says.
+    """
+    for target in (factory, _returned_class(factory)):
+        if target is None:
+            return None
+        try:
+            signature = inspect.signature(target)
+        except (TypeError, ValueError):  # builtins and C callables may have none
+            return None
+        params = signature.parameters.values()
+        if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
+            kinds = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+            return {p.name for p in params if p.kind in kinds}
+    return None
+
+
+def _returned_class(factory: Callable[..., Any]) -> type | None:
+    try:
+        returned = typing.get_type_hints(factory).get("return")
+    except Exception:  # an annotation that does not resolve: no answer, not an error
+        return None
+    return returned if isinstance(returned, type) else None
+
+
+def _is_parallel_env(env: Any) -> bool:
+    from pettingzoo import ParallelEnv
+
+    if isinstance(env, ParallelEnv):
+        return True
+    # Duck-typed envs (PettingZoo's API is a protocol; not every wrapper subclasses ParallelEnv).
+    return hasattr(env, "possible_agents") and all(
+        callable(getattr(env, name, None)) for name in ("reset", "step", "observation_space", "action_space")
     )
 
 
@@ -280,7 +374,9 @@ class Runner:
             spec = LearnerSpec(name, ids, obs_space, act_space, learner_seed(run_seed, name), members, self.env)
             learner = module.build(spec, entry.config)
             if entry.init:
-                learner.load_state_dict(load_learner_state(entry.init, name, base_dir))
+                load_into(
+                    learner, load_learner_state(entry.init, name, base_dir), f"learners.{name}.init {entry.init!r}"
+                )
             controller = Controller(name, entry, learner, ids)
             self.controllers.append(controller)
             if entry.joint:
@@ -454,11 +550,33 @@ def load_learner_state(init: str, name: str, base_dir: Path | None = None) -> di
             raise FileNotFoundError(f"init {init!r}: run directory {path} has no checkpoints")
         path = newest
     state = ckpt.load(path)
-    learners = state.get("learners", {})
+    learners = state.get("learners") if isinstance(state, Mapping) else None
+    if not isinstance(learners, Mapping):
+        raise ValueError(f"init {init!r}: checkpoint {path} holds no learners (no 'learners' mapping)")
     key = other or name
     if key not in learners:
         raise ValueError(f"init {init!r}: checkpoint {path} has no learner {key!r}; it has {sorted(learners)}")
+    if not isinstance(learners[key], Mapping):
+        raise ValueError(f"checkpoint {path}: learners.{key}: expected a mapping, got {type(learners[key]).__name__}")
     return learners[key]
+
+
+def load_into(learner: Learner, state: Any, where: str) -> None:
+    """``learner.load_state_dict(state)``, with a state that does not fit refused as a ValueError naming ``where``.
+
+    The checksum of a checkpoint shows it is intact, not who wrote it: a forged one can hold any tree.
+    Learners index their state directly, so a key that is missing, an array of the wrong shape or a value
+    of the wrong type surfaces as whatever error that indexing raises; this names the file and the field.
+    """
+    if not isinstance(state, Mapping):
+        raise ValueError(f"{where}: expected a mapping of learner state, got {type(state).__name__}")
+    try:
+        learner.load_state_dict(state)
+    except KeyError as err:
+        raise ValueError(f"{where}: the saved state has no {err.args[0]!r} (it has {sorted(state)})") from err
+    except (IndexError, TypeError, ValueError, AttributeError, RuntimeError, OverflowError) as err:
+        message = " ".join(str(err).split())
+        raise ValueError(f"{where}: the saved state does not fit this learner: {message}") from err
 
 
 # -- summaries --------------------------------------------------------------------------------------
@@ -643,8 +761,12 @@ class Trainer:
         progress: bool | None = None,
         stream: TextIO | None = None,
         lock: ckpt.RunLock | None = None,
+        trust_config: bool = False,
     ) -> Trainer:
         """The trainer of ``run_dir`` at its newest checkpoint (or at the start if it has none).
+
+        ``config.yaml`` is read with :func:`agents.config.load_run_dir_config`: a ``module:callable`` env
+        id in it is refused unless ``trust_config`` (``--trust-config``) or this process trusts that id.
 
         Under the run's lock and before it changes anything, it checks that ``config.yaml`` is the config
         the checkpoint was written with (``train.episodes`` and the display keys aside: ``--episodes``
@@ -655,9 +777,9 @@ class Trainer:
         """
         run_dir = Path(run_dir)
         config_path = run_dir / "config.yaml"
-        if not config_path.exists():
-            raise FileNotFoundError(f"{run_dir} is not a run directory: it has no config.yaml")
-        config = load_run_config(config_path)
+        if episodes is not None and (isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 0):
+            raise ValueError(f"--episodes {episodes!r}: expected a total episode budget, an integer >= 0")
+        config = load_run_dir_config(run_dir, trust_config=trust_config)
         trainer = cls(config, run_dir, progress=progress, stream=stream, lock=lock, _resuming=True)
         try:
             newest = latest_checkpoint(run_dir)
@@ -688,9 +810,7 @@ class Trainer:
     def _checked_state(self, path: str | Path) -> dict[str, Any]:
         """The checkpoint's state, once it is known to fit this run directory; nothing is changed."""
         assert self.run_dir is not None  # resume always has a run directory
-        state = ckpt.load(path)
-        if state.get("kind") != "marl-trainer":
-            raise ckpt.CheckpointError(f"checkpoint {path} is not a trainer checkpoint")
+        state = ckpt.check_trainer_state(ckpt.load(path), path)
         if state.get("config") is not None:
             changed = _config_changes(self.config, state["config"], path)
             if changed:
@@ -714,7 +834,7 @@ class Trainer:
         for c in self.runner.controllers:
             if c.name not in saved_learners:
                 raise ValueError(f"checkpoint {path} has no learner {c.name!r}; it has {sorted(saved_learners)}")
-            c.learner.load_state_dict(saved_learners[c.name])
+            load_into(c.learner, saved_learners[c.name], f"checkpoint {path}: learners.{c.name}")
         self.episode = int(state["episode"])
         self._csv_columns = {k: list(v) for k, v in state["csv_columns"].items()}
         self._truncate_metrics(state["metrics_bytes"])
@@ -742,9 +862,10 @@ class Trainer:
         self._recent.clear()
         self._tail.clear()
         count = 0
-        with open(self.run_dir / "metrics.jsonl", encoding="utf-8") as file:
+        metrics = self.run_dir / "metrics.jsonl"
+        with open(metrics, encoding="utf-8", errors="replace") as file:
             for line in file:
-                row = json.loads(line)
+                row = _metrics_row(line, metrics, count + 1)
                 count += 1
                 self._tail.append(row)
                 if row["kind"] == "episode":
@@ -912,6 +1033,17 @@ def _episode_row(episode: int, seed: int, result: EpisodeResult) -> dict[str, An
     if result.outcome is not None:
         row["outcome"] = result.outcome
     row.update(result.stats)
+    return row
+
+
+def _metrics_row(line: str, path: Path, number: int) -> dict[str, Any]:
+    """Row ``number`` (1-based) of a ``metrics.jsonl``, or a ValueError naming the file and the line."""
+    try:
+        row = json.loads(line)
+    except (ValueError, RecursionError) as err:
+        raise ValueError(f"{path}: line {number}: not a JSON metrics row ({err.__class__.__name__}: {err})") from None
+    if not isinstance(row, dict) or row.get("kind") not in ("episode", "eval"):
+        raise ValueError(f"{path}: line {number}: expected a metrics row with kind 'episode' or 'eval'")
     return row
 
 

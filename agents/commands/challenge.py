@@ -9,6 +9,7 @@ from pathlib import Path
 
 from agents.checkpoint import RunLock, write_atomic
 from agents.commands.evaluate import format_summary, parse_scripted
+from agents.commands.train import check_out_dir
 from agents.evaluation import challenge, policy_config
 
 
@@ -41,13 +42,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--eval-seed", type=int, default=2_000_000, help="evaluation episode k uses EVAL_SEED + k")
     parser.add_argument("--out", help="keep the challenger's run directory here (resumable), with challenge.json")
     parser.add_argument("--progress", choices=("auto", "bar", "lines", "off"), default="auto")
+    parser.add_argument(
+        "--trust-config",
+        action="store_true",
+        help="let the run's config.yaml name code to run (a module:callable env.id); without it such a run "
+        "is refused, since a run directory may come from anyone (registered env ids need no flag)",
+    )
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     config, path = policy_config(
-        args.run_dir, args.checkpoint, fresh=args.challenger, scripted=parse_scripted(args.scripted)
+        args.run_dir,
+        args.checkpoint,
+        fresh=args.challenger,
+        scripted=parse_scripted(args.scripted),
+        trust_config=args.trust_config,
     )
+    if args.out:
+        check_out_dir(Path(args.out))
     config.seed = args.seed
     config.checkpoint.keep_at = []
     # --out is locked from the training to challenge.json: one writer, and no half-written result.

@@ -41,6 +41,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--episodes", type=int, default=1000, help="episodes (default 1000)")
     parser.add_argument("--seed", type=int, default=2_000_000, help="episode k is reset with SEED + k")
     parser.add_argument("--json", dest="json_out", help="also write the result as JSON to this file")
+    parser.add_argument(
+        "--trust-config",
+        action="store_true",
+        help="let the run's config.yaml name code to run (a module:callable env.id); without it such a run "
+        "is refused, since a run directory may come from anyone (registered env ids need no flag)",
+    )
     parser.set_defaults(func=run)
 
 
@@ -57,7 +63,9 @@ def parse_scripted(items: list[str]) -> dict[str, str]:
 
 def run(args: argparse.Namespace) -> int:
     scripted = parse_scripted(args.scripted)
-    config, path = policy_config(args.run_dir, args.checkpoint, random=args.random, scripted=scripted)
+    config, path = policy_config(
+        args.run_dir, args.checkpoint, random=args.random, scripted=scripted, trust_config=args.trust_config
+    )
     summary = evaluate(config, args.episodes, args.seed)
     summary["checkpoint"] = str(path)
     summary["random"] = list(args.random)

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from agents.commands.train import check_out_dir
 from agents.sweep import BACKENDS, parse_grid, parse_seeds, run_sweep
 
 
@@ -50,6 +51,7 @@ def run(args: argparse.Namespace) -> int:
     seeds = parse_seeds(args.seeds)
     grid = parse_grid(args.grid)
     out = Path(args.out) if args.out else Path("runs") / f"sweep_{load_run_config(args.config, args.overrides).name}"
+    check_out_dir(out)
     try:
         summary = run_sweep(
             args.config, seeds, grid, out, backend=args.backend, address=args.address, workers=args.workers,

@@ -35,6 +35,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", help="run directory (default: runs/<name>, or runs/<name>_2 ... if taken)")
     parser.add_argument("--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR from its last checkpoint")
     parser.add_argument("--episodes", type=int, help="with --resume: a new total episode budget")
+    parser.add_argument(
+        "--trust-config",
+        action="store_true",
+        help="with --resume: let the run's config.yaml name code to run (a module:callable env.id); without "
+        "it such a run is refused, since a run directory may come from anyone (registered env ids need no flag)",
+    )
     parser.add_argument("--progress", choices=("auto", "bar", "lines", "off"), help="progress display")
     parser.add_argument("--no-plot", action="store_true", help="do not write plots/ at the end")
     parser.set_defaults(func=run)
@@ -44,15 +50,22 @@ def run(args: argparse.Namespace) -> int:
     if args.resume:
         if args.config or args.overrides or args.out:
             raise ValueError("--resume takes the run's own config.yaml: drop CONFIG, --set and --out")
-        trainer = Trainer.resume(args.resume, episodes=args.episodes, progress=args.progress)
+        if args.episodes is not None and args.episodes < 0:
+            raise ValueError(f"--episodes {args.episodes}: expected a total episode budget >= 0")
+        trainer = Trainer.resume(
+            args.resume, episodes=args.episodes, progress=args.progress, trust_config=args.trust_config
+        )
         print(f"resuming {args.resume} at episode {trainer.episode} of {trainer.config.train.episodes}")
     else:
         if args.episodes is not None:
             raise ValueError("--episodes goes with --resume; for a new run use --set train.episodes=N")
-        config = load_run_config(args.config, args.overrides)
+        if args.trust_config:
+            raise ValueError("--trust-config goes with --resume; a CONFIG you name is trusted already")
+        config = load_run_config(args.config, args.overrides)  # the user named it: it may name code
         if args.progress:
             config.train.progress = args.progress
         out = Path(args.out) if args.out else _free_run_dir(Path("runs") / config.name)
+        check_out_dir(out)
         base = Path(args.config).resolve().parent if args.config else None
         trainer = Trainer(config, out, base_dir=base)
         print(f"training {config.name} ({config.train.episodes} episodes, seed {config.seed}) into {out}")
@@ -69,6 +82,15 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as err:  # matplotlib missing: the run itself is complete
             print(f"no plots: {err}")
     return 0
+
+
+def check_out_dir(out: Path, flag: str = "--out") -> None:
+    """Refuse an output directory that is an existing file (or under one), naming the flag."""
+    for path in (out, *out.parents):
+        if path.exists() and not path.is_dir():
+            raise ValueError(f"{flag} {out}: {path} is a file; expected a directory (new, or empty)")
+        if path.exists():
+            return
 
 
 def _free_run_dir(path: Path) -> Path:

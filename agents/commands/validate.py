@@ -31,15 +31,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--history-only", action="store_true", help="only summarise the training's validations")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    parser.add_argument(
+        "--trust-config",
+        action="store_true",
+        help="let the run's config.yaml name code to run (a module:callable env.id); without it such a run "
+        "is refused, since a run directory may come from anyone (registered env ids need no flag)",
+    )
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from agents.ddpg.validation import judge_run, read_history, validate_run, validations_from_history
+    from agents.config import load_run_dir_config
+    from agents.ddpg.validation import check_free_kick, judge_run, read_history, validate_run, validations_from_history
 
     run_dir = Path(args.run)
     if not run_dir.is_dir():
         raise FileNotFoundError(f"run directory {run_dir} does not exist")
+    # Before anything is read or played: the run's env must be the free kick (the protocol counts goals),
+    # and a module:callable env id needs --trust-config (trusting it here covers validate_run below).
+    config = load_run_dir_config(run_dir, trust_config=args.trust_config)
+    check_free_kick(config.env.id, run_dir)
     result: dict = {"run": str(run_dir)}
     history_path = run_dir / "metrics.jsonl"
     if history_path.exists():

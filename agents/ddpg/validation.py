@@ -117,6 +117,16 @@ def is_free_kick(env_id: str) -> bool:
     return env_id in FREE_KICK_IDS or env_id.startswith("marl_envs.free_kick")
 
 
+def check_free_kick(env_id: str, run_dir: str | Path) -> None:
+    """Refuse a run of another env: the protocol's goal rate and convergence mean nothing without goals
+    (a circle run would be reported as "did not converge")."""
+    if not is_free_kick(env_id):
+        raise ValueError(
+            f"run {run_dir} was trained on env {env_id!r}, not the free kick: marl validate applies the "
+            "free-kick paper's protocol (goal rate, convergence); evaluate other runs with marl evaluate"
+        )
+
+
 def validate_run(
     run_dir: str | Path,
     checkpoint: str | Path | int | None = None,
@@ -141,6 +151,7 @@ def validate_run(
     if not (run_dir / "config.yaml").exists():
         raise FileNotFoundError(f"{run_dir} is not a run directory: it has no config.yaml")
     config, path = policy_config(run_dir, checkpoint)
+    check_free_kick(config.env.id, run_dir)
     return_kind = "agent_mean"
     if team_reward and is_free_kick(config.env.id):
         config.env.kwargs = {**config.env.kwargs, "reward_mode": "team"}
