@@ -68,9 +68,10 @@ def run_jobs(
             with ``workers`` CPUs).
 
     A job that raises stops the sweep: the remaining queued jobs are cancelled and the error is re-raised
-    with the job named: a bad value (ValueError, TypeError, FileNotFoundError: a RunLockedError, an env's
-    refusal of its ``env.kwargs``) as the same kind, so the CLI reports it in one line; anything else,
-    a bug, as a RuntimeError with its traceback. Ctrl-C (KeyboardInterrupt) cancels the queued jobs, ends
+    with the job named, as a RuntimeError; one that failed on bad input (ValueError, TypeError,
+    FileNotFoundError: an env's refusal of its ``env.kwargs``) as a :class:`JobValueError` or
+    :class:`JobTypeError`, also a ValueError or TypeError, so the CLI reports it in one line (a
+    RunLockedError stays one). Ctrl-C (KeyboardInterrupt) cancels the queued jobs, ends
     the running ones and is re-raised. The workers trust the ``module:callable`` env ids this process
     trusts (:func:`agents.config.trusted_env_ids`): they serve the same command.
     """
@@ -138,11 +139,19 @@ def _label(job: Any) -> Any:
     return job.get("label", job) if isinstance(job, dict) else job
 
 
-def job_error(index: int, job: Any, err: BaseException) -> Exception:
-    """The error of a failed job for the caller: a ValueError, TypeError or FileNotFoundError stays that
-    kind (so the CLI prints it as one line) with the job named; FileNotFoundError becomes a ValueError."""
-    message = f"job {index} ({_label(job)}): {err}"
-    return TypeError(message) if isinstance(err, TypeError) else ValueError(message)
+class JobValueError(ValueError, RuntimeError):
+    """A job failed on bad input: a ValueError, so the CLI prints it as one line, and still the
+    RuntimeError that :func:`run_jobs` raises for every failed job."""
+
+
+class JobTypeError(TypeError, RuntimeError):
+    """As :class:`JobValueError`, for a TypeError (a wrong type in the job's config or env kwargs)."""
+
+
+def job_error(index: int, job: Any, err: BaseException) -> RuntimeError:
+    """The error of a job that failed on bad input (ValueError, TypeError, FileNotFoundError), the job named."""
+    message = f"job {index} ({_label(job)}) failed: {err}"
+    return JobTypeError(message) if isinstance(err, TypeError) else JobValueError(message)
 
 
 def _worker_start(parent: int, trusted: Sequence[str] = ()) -> None:

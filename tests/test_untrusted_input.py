@@ -6,6 +6,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import re
 import time
 from pathlib import Path
 
@@ -200,7 +201,8 @@ def test_a_sweep_worker_s_env_error_is_one_line(tmp_path, capsys):
     sets = ["--set", "env.kwargs.latency=-1", "--set", "train.episodes=1"]
     assert main(["sweep", "--seeds", "0-1", "--workers", "2", *sets, "--out", str(tmp_path / "sw")]) == 2
     line = error_line(capsys)
-    assert "job 0" in line and "env.kwargs: reach_circle: latency must be non-negative" in line
+    # Either job may fail first: the two run at once.
+    assert re.search(r"job [01] \(seed [01]\) failed: env.kwargs: reach_circle: latency must be non-negative", line)
 
 
 # -- 3. the CLI: files, names, flags ------------------------------------------------------------------
