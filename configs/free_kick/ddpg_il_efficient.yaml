@@ -7,7 +7,12 @@
 # - prioritized replay (alpha 0.6, beta 0.4 -> 1 over the run's 200 000 updates): the rare transitions
 #   with large TD errors (a pass received, a shot on goal) are replayed more often;
 # - 4 mini-batches of 1024 per episode instead of 1 of 4000: the same number of replayed rows
-#   (4096 against 4000) but 4 actor-critic steps per episode instead of 1.
+#   (4096 against 4000) but 4 actor-critic steps per episode instead of 1;
+# - actor_gradient: inverting (Hausknecht & Stone 2016): the actor's logistic outputs saturate within a
+#   few thousand episodes (the receiver's kick selector below 0.01 in every state, so the greedy receiver
+#   never kicks) and the exact chain rule cannot bring them back; inverting gradients keep them live.
+#   With it JAL seed 0 scored its first training goal at episode 3903 and its first validation goal at
+#   9800, where nothing had scored before (docs/results/ddpg_efficient.md has every run).
 # TD3's corrections (twin_critics, target_noise, policy_delay) are left off: in 5000-episode JAL runs
 # (seed 0) the two with them on stayed on the blocked direct shot (validation return 1.5) while the
 # same config without them reached 3.3 (the paper's config: 3.5); docs/agents/ddpg.md has the numbers.
@@ -47,6 +52,7 @@ learners:
       priority_beta: 0.4
       priority_beta_updates: 200000
       priority_eps: 1.0e-6
+      actor_gradient: inverting
 train:
   episodes: 50000
 eval:
