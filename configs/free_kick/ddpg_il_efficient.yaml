@@ -11,8 +11,11 @@
 # - actor_gradient: inverting (Hausknecht & Stone 2016): the actor's logistic outputs saturate within a
 #   few thousand episodes (the receiver's kick selector below 0.01 in every state, so the greedy receiver
 #   never kicks) and the exact chain rule cannot bring them back; inverting gradients keep them live.
-#   With it JAL seed 0 scored its first training goal at episode 3903 and its first validation goal at
-#   9800, where nothing had scored before (docs/results/ddpg_efficient.md has every run).
+#   IL saturates harder (ddpg_il.yaml after 3000 episodes: both walk selectors above 0.99 in every
+#   validation state, no kick at all in 50 validation episodes); with it, after 6000 episodes, only the
+#   receiver's forward speed is saturated (in 55% of the states). JAL with it scored its first goals
+#   (training 3903, validation 9800); IL's goals within 50 000 episodes are not measured yet
+#   (docs/results/ddpg_efficient.md has every run).
 # TD3's corrections (twin_critics, target_noise, policy_delay) are left off: in 5000-episode JAL runs
 # (seed 0) the two with them on stayed on the blocked direct shot (validation return 1.5) while the
 # same config without them reached 3.3 (the paper's config: 3.5); docs/agents/ddpg.md has the numbers.
