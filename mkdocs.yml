@@ -59,6 +59,7 @@ nav:
   - Results:
       - GraWoLF on the circle task: results/grawolf.md
       - DDPG on the free kick: results/ddpg.md
+      - Learning the free kick on a budget: results/ddpg_efficient.md
   - Benchmarks: benchmarks.md
   - API reference:
       - Envs: api/envs.md
