@@ -408,6 +408,19 @@ def dump_yaml(config: Any) -> str:
 DISPLAY_KEYS = ("train.progress", "train.progress_interval")
 
 
+def recorded_differences(run_dir: str | Path, config: Any) -> tuple[RunConfig, list[str]] | None:
+    """``run_dir``'s recorded ``config.yaml`` and the keys in which it differs from ``config``, budget
+    (``train.episodes``) and display keys aside; None when the directory records no config yet.
+
+    The recorded config is only read, to compare: nothing of it runs, so its env id needs no trust.
+    """
+    path = Path(run_dir) / "config.yaml"
+    if not path.exists():
+        return None
+    recorded = run_config_from_dict(read_yaml(path), str(path))
+    return recorded, config_differences(recorded, config, ignore=("train.episodes", *DISPLAY_KEYS))
+
+
 def config_differences(a: Any, b: Any, ignore: Sequence[str] = ()) -> list[str]:
     """The dotted keys whose values differ between two configs (dataclasses or plain mappings), sorted.
 

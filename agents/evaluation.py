@@ -25,15 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from agents.checkpoint import RunLock
-from agents.config import (
-    DISPLAY_KEYS,
-    LearnerEntry,
-    RunConfig,
-    config_differences,
-    load_run_dir_config,
-    read_yaml,
-    run_config_from_dict,
-)
+from agents.config import LearnerEntry, RunConfig, load_run_dir_config, recorded_differences
 from agents.random_learner import Config as RandomConfig
 from agents.trainer import Runner, Trainer, checkpoint_at, evaluate_runner, latest_checkpoint
 
@@ -107,15 +99,7 @@ def policy_config(
         if name in scripted_policy:
             config.learners[name] = scripted_like(entry, scripted_policy[name])
         elif name in random_names:
-            config.learners[name] = LearnerEntry(
-                type="random",
-                agents=list(entry.agents),
-                joint=entry.joint,
-                joint_observation=entry.joint_observation,
-                team_reward=entry.team_reward,
-                frozen=True,
-                config=random_like(entry.config),
-            )
+            config.learners[name] = _played_by(entry, "random", random_like(entry.config))
         elif name in fresh_names:
             entry.frozen, entry.init = False, None
         else:
@@ -133,8 +117,13 @@ def scripted_like(entry: LearnerEntry, policy: str) -> LearnerEntry:
         gamma=float(getattr(entry.config, "gamma", 1.0)),
         time_unit=getattr(entry.config, "time_unit", "auto"),
     )
+    return _played_by(entry, "scripted", config)
+
+
+def _played_by(entry: LearnerEntry, kind: str, config: Any) -> LearnerEntry:
+    """A frozen learner of type ``kind`` for ``entry``'s agents, mapped to them as ``entry`` was."""
     return LearnerEntry(
-        type="scripted",
+        type=kind,
         agents=list(entry.agents),
         joint=entry.joint,
         joint_observation=entry.joint_observation,
@@ -186,11 +175,9 @@ def challenge(
     config = copy.deepcopy(config)
     config.train.episodes = episodes
     config.eval.every = 0
-    if run_dir is not None and (Path(run_dir) / "config.yaml").exists():
-        # Read only to compare (nothing of it runs): the caller's config is the one that may name code.
-        existing_path = Path(run_dir) / "config.yaml"
-        existing = run_config_from_dict(read_yaml(existing_path), str(existing_path))
-        changed = config_differences(existing, config, ignore=("train.episodes", *DISPLAY_KEYS))
+    recorded = None if run_dir is None else recorded_differences(run_dir, config)
+    if recorded is not None:
+        changed = recorded[1]
         if changed:
             raise ValueError(
                 f"{run_dir} holds another challenge (its config differs in {', '.join(changed)}); choose another "

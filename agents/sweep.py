@@ -317,16 +317,14 @@ def run_state(run_dir: str | Path, config: Any) -> str:
     the keys. A run of the same config with a smaller budget than planned resumes up to the planned one
     (the resumed run ends exactly as a fresh one would); a finished run is skipped.
     """
-    from agents.config import DISPLAY_KEYS, config_differences, read_yaml, run_config_from_dict
+    from agents.config import recorded_differences
     from agents.trainer import latest_checkpoint
 
     run_dir = Path(run_dir)
-    path = run_dir / "config.yaml"
-    if not path.exists():
+    recorded = recorded_differences(run_dir, config)
+    if recorded is None:
         return "new"
-    # Read only to compare with the planned config: nothing of it runs, so no trust question arises.
-    existing = run_config_from_dict(read_yaml(path), str(path))
-    changed = config_differences(existing, config, ignore=("train.episodes", *DISPLAY_KEYS))
+    existing, changed = recorded
     if changed:
         raise ValueError(
             f"{run_dir} holds a run of another config (it differs in {', '.join(changed)}); a sweep never reuses "

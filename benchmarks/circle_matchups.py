@@ -18,16 +18,12 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
-from marl_envs import reach_circle_v0
-from marl_envs.reach_circle.scripted import policy
+from marl_envs.reach_circle.scripted import play_matchup
 
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _results import write_results
 
-ATTACKER, DEFENDER = "attacker", "defender"
 # (attacker, defender, what the prototype measured at latency 0.1 and at 0; None where it gave no figure)
 MATCHUPS = (
     ("random", "random", 0.62, None),
@@ -41,24 +37,11 @@ LATENCIES = (0.1, 0.0)
 
 
 def play(attacker: str, defender: str, latency: float, episodes: int) -> dict[str, float | None]:
-    env = reach_circle_v0.parallel_env(latency=latency)
-    a_policy = policy(attacker, 0, agent=ATTACKER, env=env)
-    d_policy = policy(defender, 1, agent=DEFENDER, env=env)
-    returns, times = [], []
-    for episode in range(episodes):
-        observations, _ = env.reset(seed=episode)
-        for p in (a_policy, d_policy):
-            if hasattr(p, "reset"):
-                p.reset()
-        while env.agents:
-            actions = {ATTACKER: a_policy(observations[ATTACKER]), DEFENDER: d_policy(observations[DEFENDER])}
-            observations, rewards, terminations, _, infos = env.step(actions)
-        returns.append(rewards[ATTACKER] * 0.8 ** infos[ATTACKER]["time"])
-        if terminations[ATTACKER]:
-            times.append(infos[ATTACKER]["time"])
+    result = play_matchup(attacker, defender, episodes, latency=latency)
+    times = [t for t in result.times if t is not None]
     return {
-        "discounted": float(np.mean(returns)),
-        "reached": len(times) / episodes,
+        "discounted": result.mean,
+        "reached": result.reached,
         "median_time": statistics.median(times) if times else None,
     }
 

@@ -14,7 +14,7 @@ from agents.config import load_run_config, run_config_from_dict
 from agents.trainer import Runner
 from marl_envs import free_kick_v0, reach_circle_v0
 from marl_envs.core.motion import HolonomicNavigator
-from marl_envs.reach_circle.scripted import POLICIES, policy
+from marl_envs.reach_circle.scripted import POLICIES, play_matchup, policy
 
 ATTACKER, DEFENDER = "attacker", "defender"
 CLEARANCE = 2 * 0.09 + 0.05
@@ -98,20 +98,7 @@ def test_the_general_and_the_one_obstacle_commands_agree():
 # -- scripted players ---------------------------------------------------------------------------------
 def matchup(attacker: str, defender: str, latency: float, episodes: int = 300) -> float:
     """The attacker's mean discounted reward (0.8 per second) over seeded episodes."""
-    env = reach_circle_v0.parallel_env(latency=latency)
-    a_policy = policy(attacker, 0, agent=ATTACKER, env=env)
-    d_policy = policy(defender, 1, agent=DEFENDER, env=env)
-    total = 0.0
-    for episode in range(episodes):
-        observations, _ = env.reset(seed=episode)
-        for p in (a_policy, d_policy):
-            if hasattr(p, "reset"):
-                p.reset()
-        while env.agents:
-            actions = {ATTACKER: a_policy(observations[ATTACKER]), DEFENDER: d_policy(observations[DEFENDER])}
-            observations, rewards, _, _, infos = env.step(actions)
-        total += rewards[ATTACKER] * 0.8 ** infos[ATTACKER]["time"]
-    return total / episodes
+    return play_matchup(attacker, defender, episodes, latency=latency).mean
 
 
 def test_latency_is_what_lets_a_faking_attacker_beat_the_blocker():

@@ -261,18 +261,9 @@ class DDPGLearner(Learner):
 
     # -- learning -----------------------------------------------------------------------------------
     def observe(self, transition: Transition) -> Stats:
-        if self.nstep is None and self.sampler is None:  # the paper's path, as short as it can be
-            self.buffer.add(
-                np.asarray(transition.obs, dtype=np.float32).reshape(-1),
-                self.scaling.to_unit(transition.action),
-                transition.reward,
-                np.asarray(transition.next_obs, dtype=np.float32).reshape(-1),
-                transition.elapsed,
-                transition.terminated,
-                transition.truncated,
-            )
-        elif self.nstep is None:
-            self._store(
+        if self.nstep is None:  # one-step transitions: straight into the buffer (the paper's path)
+            store = self.buffer.add if self.sampler is None else self._store  # _store: with priorities
+            store(
                 np.asarray(transition.obs, dtype=np.float32).reshape(-1),
                 self.scaling.to_unit(transition.action),
                 transition.reward,

@@ -235,3 +235,51 @@ def policy(
 
     continuous_play.__doc__ = type(play).__doc__
     return continuous_play
+
+
+@dataclass(frozen=True)
+class Matchup:
+    """What :func:`play_matchup` measured: per episode, the attacker's discounted reward and arrival time."""
+
+    discounted: tuple[float, ...]  # gamma ** T when the attacker reached the circle at T, else 0
+    times: tuple[float | None, ...]  # T, or None when it did not reach the circle
+
+    @property
+    def mean(self) -> float:
+        """The attacker's expected discounted reward: the number the papers' figures plot."""
+        return sum(self.discounted) / len(self.discounted)
+
+    @property
+    def reached(self) -> float:
+        """The share of episodes in which the attacker reached the circle."""
+        return sum(t is not None for t in self.times) / len(self.times)
+
+
+def play_matchup(
+    attacker: str, defender: str, episodes: int, seed: int = 0, gamma: float = 0.8, **env_kwargs: Any
+) -> Matchup:
+    """Play two scripted policies against each other on ``reach_circle_v0(**env_kwargs)``.
+
+    Episode k is ``reset(seed=seed + k)``; the attacker's and the defender's policies are seeded ``seed``
+    and ``seed + 1`` (only ``random`` draws) and reset before every episode. ``gamma`` discounts per
+    second, as the GraWoLF paper does (0.8).
+    """
+    from marl_envs.reach_circle.env import ReachCircleEnv
+
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"play_matchup: episodes must be a positive integer, got {episodes!r}")
+    env = ReachCircleEnv(**env_kwargs)
+    players = {ATTACKER: policy(attacker, seed, agent=ATTACKER, env=env)}
+    players[DEFENDER] = policy(defender, seed + 1, agent=DEFENDER, env=env)
+    discounted, times = [], []
+    for episode in range(episodes):
+        observations, _ = env.reset(seed=seed + episode)
+        for player in players.values():
+            getattr(player, "reset", lambda: None)()
+        while env.agents:
+            actions = {agent: play(observations[agent]) for agent, play in players.items()}
+            observations, rewards, terminations, _, infos = env.step(actions)
+        reached = terminations[ATTACKER]
+        discounted.append(rewards[ATTACKER] * gamma ** infos[ATTACKER]["time"])
+        times.append(infos[ATTACKER]["time"] if reached else None)
+    return Matchup(tuple(discounted), tuple(times))
