@@ -21,7 +21,9 @@ side, the freeze point and the challenger's variant; evaluations as JSON under `
 out over the local cores with :func:`agents.sweep.run_jobs`, and a rerun skips whatever is finished (an
 interrupted training run resumes from its checkpoint). The summary goes to
 ``OUT/results.json`` and ``OUT/results.md``, the bar charts to ``OUT/figure2.png`` (v random) and
-``OUT/figure3.png`` (challengers), the self-play learning curves to ``OUT/self_play.png``. The number
+``OUT/figure3.png`` (challengers), the self-play learning curves to ``OUT/self_play.png``; with
+``challenger_variant="same"`` the summary files are ``results_challengers_same.*`` and
+``figure*_challengers_same.png``, beside the default design's. The number
 reported for a matchup is the attacker's expected discounted reward (gamma 0.8 per second, so
 ``0.8 ** T`` for an attacker reaching the circle after ``T`` seconds).
 """
@@ -66,6 +68,12 @@ class Protocol:
     config: str | None = None  # base run config (None: the embedded GraWoLF default)
     overrides: tuple[str, ...] = ()  # --set items applied to the base config
     workers: int | None = None
+
+    @property
+    def suffix(self) -> str:
+        """What the summary's file names carry for this design: nothing for the default ``wolf``
+        challengers, so that the two designs' tables and figures can sit side by side in one ``OUT``."""
+        return "" if self.challenger_variant == "wolf" else f"_challengers_{self.challenger_variant}"
 
     def validate(self) -> None:
         for v in self.variants:
@@ -331,9 +339,9 @@ def run(
     summary = summarise(protocol, train_jobs, shares, second, results)
     summary["timings"] = timings
     summary["protocol"] = asdict(protocol)
-    _write_json(out / "results.json", summary)
-    (out / "results.md").write_text(markdown_table(summary))
-    plot_summary(summary, out)
+    _write_json(out / f"results{protocol.suffix}.json", summary)
+    (out / f"results{protocol.suffix}.md").write_text(markdown_table(summary))
+    plot_summary(summary, out, protocol.suffix)
     plot_self_play(out, protocol.variants)
     return summary
 
@@ -487,7 +495,7 @@ def plot_self_play(out: Path, variants: Sequence[str], window: int = 200) -> Pat
     return path
 
 
-def plot_summary(summary: dict[str, Any], out: Path) -> list[Path]:
+def plot_summary(summary: dict[str, Any], out: Path, suffix: str = "") -> list[Path]:
     from agents.plots import bar_chart
 
     rvr = summary["RvR"]["mean"]
@@ -509,14 +517,14 @@ def plot_summary(summary: dict[str, Any], out: Path) -> list[Path]:
     return [
         bar_chart(
             figure2,
-            out / "figure2.png",
+            out / f"figure2{suffix}.png",
             "Learned policies against a random opponent",
             "attacker's expected discounted reward",
             gamma=0.8,
         ),
         bar_chart(
             figure3,
-            out / "figure3.png",
+            out / f"figure3{suffix}.png",
             "Learned policies against their challengers",
             "attacker's expected discounted reward",
             gamma=0.8,
@@ -580,8 +588,8 @@ def run_from_args(args: argparse.Namespace) -> int:
     summary = run(protocol, args.out, backend=args.backend, address=args.address)
     print(markdown_table(summary))
     print(
-        f"total wall time {time.perf_counter() - started:.0f} s; results in {args.out}/results.md, "
-        f"figures {args.out}/figure2.png and figure3.png"
+        f"total wall time {time.perf_counter() - started:.0f} s; results in {args.out}/results{protocol.suffix}.md, "
+        f"figures {args.out}/figure2{protocol.suffix}.png and figure3{protocol.suffix}.png"
     )
     return 0
 

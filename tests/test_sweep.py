@@ -1,5 +1,6 @@
 """The local sweep backend and a tiny end-to-end reproduction."""
 
+import dataclasses
 import json
 import math
 
@@ -36,3 +37,9 @@ def test_a_tiny_reproduction_writes_the_tables_and_figures(tmp_path):
     # A rerun finds everything done and gives the same numbers.
     again = run(protocol, tmp_path)
     assert json.dumps(again["variants"]) == json.dumps(summary["variants"])
+    # The second design writes its summary beside the first one's, not over it.
+    default_table = (tmp_path / "results.md").read_text()
+    run(dataclasses.replace(protocol, challenger_variant="same"), tmp_path)
+    assert (tmp_path / "results_challengers_same.md").exists()
+    assert (tmp_path / "figure3_challengers_same.png").exists()
+    assert (tmp_path / "results.md").read_text() == default_table
