@@ -114,30 +114,22 @@ SETTINGS = settings(
 )
 
 
+# Short episodes (3 and 2 steps), so that steps after an episode's end and resets mid-episode come up often.
+FUZZED = {
+    "reach_circle": lambda: reach_circle_v0.parallel_env(max_cycles=3),
+    "reach_circle_continuous": lambda: reach_circle_v0.parallel_env(continuous_actions=True, max_cycles=3),
+    "free_kick": lambda: free_kick_v0.parallel_env(max_cycles=2),
+}
+
+
 @pytest.mark.filterwarnings("ignore:.*ignores unknown option")
+@pytest.mark.parametrize("name", FUZZED)
 @SETTINGS
-@given(st.lists(operation, max_size=20))
-def test_reach_circle_refuses_or_steps_never_crashes(operations):
-    # Three-step episodes, so that steps after an episode's end and resets mid-episode come up often.
+@given(operations=st.lists(operation, max_size=16))
+def test_every_input_is_refused_by_name_or_stepped_never_a_crash(name, operations):
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        fuzz(lambda: reach_circle_v0.parallel_env(max_cycles=3), operations)
-
-
-@pytest.mark.filterwarnings("ignore:.*ignores unknown option")
-@SETTINGS
-@given(st.lists(operation, max_size=12))
-def test_free_kick_refuses_or_steps_never_crashes(operations):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        fuzz(lambda: free_kick_v0.parallel_env(max_cycles=2), operations)
-
-
-@pytest.mark.filterwarnings("ignore:.*ignores unknown option")
-@SETTINGS
-@given(st.lists(operation, max_size=20))
-def test_continuous_reach_circle_refuses_or_steps_never_crashes(operations):
-    fuzz(lambda: reach_circle_v0.parallel_env(continuous_actions=True, max_cycles=3), operations)
+        warnings.simplefilter("ignore", RuntimeWarning)  # numpy's, on the odd values themselves
+        fuzz(FUZZED[name], operations)
 
 
 # -- the cases an audit found, one by one -------------------------------------------------------------
