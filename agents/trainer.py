@@ -702,6 +702,10 @@ class Trainer:
             [] if self.run_dir is None else RunHistory(self.run_dir / "metrics.jsonl")
         )
         self._recent: deque[float] = deque(maxlen=RECENT_EPISODES)
+        # The progress display's per-learner returns (the free kick shows one entry per learner).
+        self._recent_by: dict[str, deque[float]] = {
+            c.name: deque(maxlen=RECENT_EPISODES) for c in self.runner.controllers
+        }
         self._tail: deque[dict[str, Any]] = deque(maxlen=RECENT_ROWS)
         self._csv_columns: dict[str, list[str]] = {}
         self._csv_known: dict[str, set[str]] = {}
@@ -860,6 +864,8 @@ class Trainer:
         self._csv_known = {name: set(columns) for name, columns in self._csv_columns.items()}
         # One pass over the rows, keeping only the display window: memory flat in the run's length.
         self._recent.clear()
+        for recent in self._recent_by.values():
+            recent.clear()
         self._tail.clear()
         count = 0
         metrics = self.run_dir / "metrics.jsonl"
@@ -870,6 +876,7 @@ class Trainer:
                 self._tail.append(row)
                 if row["kind"] == "episode":
                     self._recent.append(_headline(row))
+                    self._note_learner_returns(row)
         self.history = RunHistory(self.run_dir / "metrics.jsonl", count)
 
     # -- the loop -----------------------------------------------------------------------------------
@@ -927,6 +934,7 @@ class Trainer:
         self._tail.append(row)
         if row["kind"] == "episode":
             self._recent.append(_headline(row))
+            self._note_learner_returns(row)
         if self.run_dir is None:
             self.history.append(row)  # type: ignore[attr-defined]  # a list without a run directory
             return
@@ -978,14 +986,38 @@ class Trainer:
                     old.unlink()
         return path
 
+    def _note_learner_returns(self, row: Mapping[str, Any]) -> None:
+        """Each learner's discounted return in an episode row: the mean over the agents it controls."""
+        for c in self.runner.controllers:
+            values = [row[f"discounted/{a}"] for a in c.entry.agents if f"discounted/{a}" in row]
+            if values:
+                self._recent_by[c.name].append(float(np.mean(values)))
+
     def _progress_text(self) -> str:
         if not self._recent:
             return ""
+        if _scores_goals(self.runner.env):
+            return self._goal_progress_text()
         agent = next(iter(self.runner.env.possible_agents))
         text = f"{agent} discounted {np.mean(self._recent):.3f} (last {len(self._recent)})"
         evals = [row for row in self._tail if row["kind"] == "eval"]
         if evals:
             text += f", eval {evals[-1].get(f'discounted/{agent}/mean', float('nan')):.3f}"
+        return text
+
+    def _goal_progress_text(self) -> str:
+        """The free kick: each learner's team return (one entry per learner, not per agent) and the latest
+        validation goal rate (``outcome/goal`` out of ``episodes`` of the newest evaluation row)."""
+        entries = []
+        for name, recent in self._recent_by.items():
+            if recent:
+                entries.append(f"{name} discounted {np.mean(recent):.3f}")
+        text = ", ".join(entries) + f" (last {len(self._recent)})"
+        evals = [row for row in self._tail if row["kind"] == "eval"]
+        if evals:
+            row = evals[-1]
+            rate = row.get("outcome/goal", 0) / max(row.get("episodes", 0), 1)
+            text += f", validation goal rate {rate:.2f}"
         return text
 
     @contextlib.contextmanager
@@ -1045,6 +1077,13 @@ def _metrics_row(line: str, path: Path, number: int) -> dict[str, Any]:
     if not isinstance(row, dict) or row.get("kind") not in ("episode", "eval"):
         raise ValueError(f"{path}: line {number}: expected a metrics row with kind 'episode' or 'eval'")
     return row
+
+
+def _scores_goals(env: Any) -> bool:
+    """Whether the env is the free kick (its outcomes count goals): the progress display shows a goal rate."""
+    from marl_envs.free_kick import FreeKickEnv
+
+    return isinstance(getattr(env, "unwrapped", env), FreeKickEnv)
 
 
 def _headline(row: Mapping[str, Any]) -> float:

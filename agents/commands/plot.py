@@ -12,9 +12,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "plot",
         help="plot a run's learning curves into RUN_DIR/plots",
         description=(
-            "Write RUN_DIR/plots/learning_curve.png (each agent's discounted return, a moving average over "
-            "training episodes, with the evaluations as points) and, for learners that log update shares "
-            "(GraWoLF's winning-rate share), RUN_DIR/plots/learner_stats.png. Needs matplotlib."
+            "Write RUN_DIR/plots/learning_curve.png (each learner's discounted return, a moving average over "
+            "training episodes, with the evaluations as points: one line per learner, a joint or shared "
+            "learner's agents averaged; the task's reference levels dashed: random v random on the circle "
+            "task, the scripted team and random play on the free kick, whose validation goal rate gets a "
+            "second panel) and, for learners that log update shares (GraWoLF's winning-rate share), "
+            "RUN_DIR/plots/learner_stats.png. Needs matplotlib."
         ),
     )
     parser.add_argument("run_dir", help="a run directory written by marl train")
