@@ -49,8 +49,21 @@ class HolonomicNavigator:
         self, px: float, py: float, tx: float, ty: float, obstacles: Sequence[tuple[float, float]]
     ) -> tuple[float, float]:
         """The direction to move in (not normalised): straight at the target or along a tangent."""
+        tx, ty = self._reachable(px, py, tx, ty, obstacles)
+        return self._heading(px, py, tx, ty, obstacles)
+
+    def _reachable(
+        self, px: float, py: float, tx: float, ty: float, obstacles: Sequence[tuple[float, float]]
+    ) -> tuple[float, float]:
+        """The target, moved out of every obstacle's inflated disc it lies in (see :func:`_outside`)."""
         for ox, oy in obstacles:
             tx, ty = _outside(tx, ty, ox, oy, px, py, self.clearance)
+        return tx, ty
+
+    def _heading(
+        self, px: float, py: float, tx: float, ty: float, obstacles: Sequence[tuple[float, float]]
+    ) -> tuple[float, float]:
+        """:meth:`heading` for a target already outside every inflated disc."""
         dx, dy = tx - px, ty - py
         r2 = self.clearance * self.clearance
         first = None  # (fraction along the path, obstacle offset) of the first obstacle in the way
@@ -74,9 +87,8 @@ class HolonomicNavigator:
         obstacles: Sequence[tuple[float, float]] = (),
     ) -> tuple[float, float]:
         """The velocity command for one physics step of ``dt`` seconds toward target ``(tx, ty)``."""
-        for ox, oy in obstacles:
-            tx, ty = _outside(tx, ty, ox, oy, px, py, self.clearance)
-        hx, hy = self.heading(px, py, tx, ty, obstacles)
+        tx, ty = self._reachable(px, py, tx, ty, obstacles)  # the speed profile aims at this point too
+        hx, hy = self._heading(px, py, tx, ty, obstacles)
         return self._accelerate(px, py, vx, vy, tx, ty, hx, hy, dt)
 
     def command_one(
