@@ -6,7 +6,7 @@ For each matchup of scripted players (``marl_envs.reach_circle.scripted``) and e
 paper's, and 0), plays seeded episodes (episode k: ``reset(seed=k)``; the random players seeded 0 and 1)
 and reports the attacker's mean discounted reward (0.8 per second: 1 for an instant arrival, 0 for none),
 the share of episodes in which it reached the circle and the median time it took. Writes OUT.json and
-OUT.md and prints the table. Beside each row: what a prototype of the same task definition measured, and
+OUT.md and prints the table. Beside each row: what an earlier implementation of the same task definition measured, and
 what the GraWoLF paper's argument needs (a blocker beaten by a fake with latency, never without).
 """
 
@@ -24,7 +24,7 @@ if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _results import write_results
 
-# (attacker, defender, what the prototype measured at latency 0.1 and at 0; None where it gave no figure)
+# (attacker, defender, what the earlier implementation measured at latency 0.1 and at 0; None where it gave no figure)
 MATCHUPS = (
     ("random", "random", 0.62, None),
     ("centre", "random", 0.75, None),
@@ -58,7 +58,11 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     started = time.perf_counter()
     for attacker, defender, proto_lat, proto_zero in MATCHUPS:
-        row = {"attacker": attacker, "defender": defender, "prototype": {"0.1": proto_lat, "0": proto_zero}}
+        row = {
+            "attacker": attacker,
+            "defender": defender,
+            "earlier_implementation": {"0.1": proto_lat, "0": proto_zero},
+        }
         for latency in LATENCIES:
             row[str(latency)] = play(attacker, defender, latency, episodes)
         rows.append(row)
@@ -76,13 +80,14 @@ def main(argv: list[str] | None = None) -> int:
         f"Attacker's mean discounted reward over {episodes} seeded episodes (share reaching the circle, median "
         f"time to it), `{command}`:",
         "",
-        "| attacker v defender | latency 0.1 s | latency 0 | prototype, 0.1 s | prototype, 0 |",
+        "| attacker v defender | latency 0.1 s | latency 0 | earlier implementation, 0.1 s "
+        "| earlier implementation, 0 |",
         "|---|---|---|---|---|",
     ]
     for row in rows:
         lines.append(
             f"| {row['attacker']} v {row['defender']} | {cell(row['0.1'])} | {cell(row['0.0'])} | "
-            f"{proto(row['prototype']['0.1'])} | {proto(row['prototype']['0'])} |"
+            f"{proto(row['earlier_implementation']['0.1'])} | {proto(row['earlier_implementation']['0'])} |"
         )
     results = {"command": command, "episodes": episodes, "latencies": list(LATENCIES), "matchups": rows}
     write_results(args.out, results, "\n".join(lines) + "\n")
