@@ -193,6 +193,14 @@ def living_members(group: int) -> list[int]:
     return living
 
 
+def wait_for_a_checkpoint_per_seed(sweep: subprocess.Popen, out: Path) -> None:
+    """Until both seeds' runs of a sweep into ``out`` have written a checkpoint (60 s at most)."""
+    deadline = time.monotonic() + 60
+    while not all(any((out / f"seed_{s}" / "checkpoints").glob("ep_*.ckpt")) for s in (0, 1)):
+        assert sweep.poll() is None and time.monotonic() < deadline, "the sweep never got going"
+        time.sleep(0.02)
+
+
 def test_a_killed_sweep_ends_its_workers_and_its_rerun_equals_an_uninterrupted_one(tmp_path):
     sets = ["train.episodes=1500", "eval.every=500", "eval.episodes=3", "checkpoint.every=100", "train.progress=off"]
     args = ["sweep", "--seeds", "0-1", *[x for s in sets for x in ("--set", s)]]
@@ -202,10 +210,7 @@ def test_a_killed_sweep_ends_its_workers_and_its_rerun_equals_an_uninterrupted_o
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
     )  # fmt: skip
     try:
-        deadline = time.monotonic() + 60
-        while not all(any((killed / f"seed_{s}" / "checkpoints").glob("ep_*.ckpt")) for s in (0, 1)):
-            assert sweep.poll() is None and time.monotonic() < deadline, "the sweep never got going"
-            time.sleep(0.02)
+        wait_for_a_checkpoint_per_seed(sweep, killed)
         os.kill(sweep.pid, signal.SIGKILL)  # the parent only: its workers must go by themselves
         sweep.wait()
         deadline = time.monotonic() + 3
@@ -233,10 +238,7 @@ def test_ctrl_c_stops_a_sweep_and_its_workers_with_a_checkpoint_each(tmp_path):
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True,
     )  # fmt: skip
     try:
-        deadline = time.monotonic() + 60
-        while not all(any((out / f"seed_{s}" / "checkpoints").glob("ep_*.ckpt")) for s in (0, 1)):
-            assert sweep.poll() is None and time.monotonic() < deadline, "the sweep never got going"
-            time.sleep(0.02)
+        wait_for_a_checkpoint_per_seed(sweep, out)
         os.killpg(sweep.pid, signal.SIGINT)  # what Ctrl-C at a terminal does: the whole foreground group
         _, err = sweep.communicate(timeout=30)
         assert sweep.returncode == 130 and b"rerun the same command" in err

@@ -289,19 +289,11 @@ class DDPGLearner(Learner):
             self.update_credit += self.config.updates_per_transition
         return {}
 
-    def _store(
-        self,
-        obs: np.ndarray,
-        action: np.ndarray,
-        reward: float,
-        next_obs: np.ndarray,
-        elapsed: float,
-        terminated: bool,
-        truncated: bool,
-    ) -> None:
-        """One (n-step) transition into the buffer, and its row into the priorities."""
+    def _store(self, *transition: Any) -> None:
+        """One (n-step) transition into the buffer (the arguments of :meth:`ReplayBuffer.add`), and its
+        row into the priorities."""
         row = self.buffer.position
-        self.buffer.add(obs, action, reward, next_obs, elapsed, terminated, truncated)
+        self.buffer.add(*transition)
         if self.sampler is not None:
             self.sampler.added(row)
 
