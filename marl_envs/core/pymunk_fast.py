@@ -10,26 +10,34 @@ and :func:`raw_body`.
 They are only valid where the skipped bookkeeping has nothing to do: no bodies or shapes added or
 removed while stepping and no post-step callbacks (collision handlers are fine: Chipmunk calls
 them from C). Readings have ``.x`` and ``.y`` like a ``Vec2d``. If pymunk's internals ever change,
-the fallbacks below use the public API with the same signatures, only slower.
+the fallbacks below use the public API with the same signatures, only slower. Setting the
+environment variable ``MARL_ENVS_PYMUNK_FALLBACK=1`` before import selects the fallbacks (the tests
+use it to check that both paths play the same episodes).
 """
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import pymunk
 
-try:
-    from pymunk._chipmunk import lib as _lib
 
-    _probe_space = pymunk.Space()
-    _probe_body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-    _FAST = hasattr(_probe_space, "_space") and hasattr(_probe_body, "_body")
-    del _probe_space, _probe_body
-except ImportError:  # pragma: no cover - depends on pymunk's layout
-    _FAST = False
+def _fast_path_available() -> bool:
+    """Whether pymunk's cffi module and the raw handles are where this module expects them."""
+    if os.environ.get("MARL_ENVS_PYMUNK_FALLBACK", "") not in ("", "0"):
+        return False
+    try:
+        from pymunk._chipmunk import lib  # noqa: F401
+    except ImportError:  # pragma: no cover - depends on pymunk's layout
+        return False
+    return hasattr(pymunk.Space(), "_space") and hasattr(pymunk.Body(body_type=pymunk.Body.KINEMATIC), "_body")
+
+
+_FAST = _fast_path_available()
 
 if _FAST:
+    from pymunk._chipmunk import lib as _lib
 
     def raw_space(space: pymunk.Space) -> Any:
         """The handle the functions below take for ``space``."""

@@ -179,3 +179,40 @@ def check_multiple(name: str, value: float, unit: float, unit_name: str) -> int:
             f"the nearest multiples are {math.floor(ratio) * unit:g} s and {math.ceil(ratio) * unit:g} s"
         )
     return count
+
+
+def check_int(name: str, value: Any, low: int, high: int) -> int:
+    """``value`` as an int, if it is an integer (not a bool) in ``[low, high]``."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or not low <= value <= high:
+        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
+    return int(value)
+
+
+def check_count(name: str, value: Any) -> int:
+    """``value`` as an int, if it is a positive integer (not a bool)."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def check_pair(name: str, value: Any) -> tuple[float, float]:
+    """``value`` as two floats, if it is a tuple or list of two finite numbers."""
+    if not isinstance(value, tuple | list) or len(value) != 2:
+        raise ValueError(f"{name} must be a pair of numbers, got {value!r}")
+    return check_number(f"{name}[0]", value[0]), check_number(f"{name}[1]", value[1])
+
+
+def check_range(name: str, value: Any) -> tuple[float, float]:
+    """``value`` as ``(low, high)``, if it is a pair of finite numbers with ``low <= high``."""
+    low, high = check_pair(name, value)
+    if low > high:
+        raise ValueError(f"{name} must be (low, high) with low <= high, got {value!r}")
+    return low, high
+
+
+def check_positive_triple(name: str, value: Any, meaning: str) -> tuple[float, float, float]:
+    """``value`` as three positive floats; ``meaning`` describes them in the error, e.g. ``"(x m, y m, z s)"``."""
+    if not isinstance(value, tuple | list) or len(value) != 3:
+        raise ValueError(f"{name} must be {meaning}, got {value!r}")
+    first, second, third = (check_positive(f"{name}[{i}]", v) for i, v in enumerate(value))
+    return first, second, third

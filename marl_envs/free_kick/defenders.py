@@ -1,13 +1,24 @@
-"""The defending team's handcrafted policies: the defender and the goalkeeper (plain-float functions).
+"""The defending team's handcrafted rules: the defender and the goalkeeper.
 
-Both run inside the env's physics loop, so they take and return floats rather than arrays.
+Each rule is a plain-float function (:func:`defender_command`, :func:`keeper_target`: they run inside
+the physics loop, 50 times per step, so they take and return floats rather than arrays) and a class
+that owns the robot's state between physics steps (:class:`Defender`, :class:`Goalkeeper`).
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from marl_envs.core.geometry import wrap_angle
+from marl_envs.core.pymunk_fast import (
+    get_angle,
+    get_position,
+    get_velocity,
+    set_angular_velocity,
+    set_position,
+    set_velocity,
+)
 from marl_envs.core.walker import walk_velocity_toward
 
 
@@ -57,3 +68,88 @@ def keeper_target(
         return keeper_y
     crossing = ball_y + ball_vy * (line_x - ball_x) / ball_vx
     return min(max(crossing, y_min), y_max)
+
+
+class Defender:
+    """The defender: it waits ``defender_distance`` from the ball (the free-kick rule) until an attacker
+    touches the ball, and from then on walks straight at the ball (:func:`defender_command`).
+
+    ``raw`` is the robot's :mod:`~marl_envs.core.pymunk_fast` handle; ``limits`` its walk speed limits
+    ``(forward m/s, sideways m/s, turn rad/s)``; ``dt`` the physics step, s.
+    """
+
+    def __init__(self, raw: Any, limits: tuple[float, float, float], dt: float) -> None:
+        self.raw = raw
+        self.limits = limits
+        self.dt = dt
+        self.released = False  # has an attacker touched the ball (the defender may now go for it)
+
+    def release(self) -> bool:
+        """The first touch by an attacker; True if this call released the defender."""
+        if self.released:
+            return False
+        self.released = True
+        return True
+
+    def act(self, ball_x: float, ball_y: float) -> None:
+        """Set this physics step's velocity toward the ball at ``(ball_x, ball_y)`` (once released)."""
+        raw = self.raw
+        p = get_position(raw)
+        vx, vy, turn = defender_command(p.x, p.y, get_angle(raw), ball_x, ball_y, self.limits, self.dt)
+        set_velocity(raw, (vx, vy))
+        set_angular_velocity(raw, turn)
+
+
+class Goalkeeper:
+    """The goalkeeper: it side-steps along its line (``x = line_x``) to where the ball's roll crosses it
+    (:func:`keeper_target`), at ``speed`` m/s, landing on the target exactly, and holds otherwise.
+
+    A rolling ball's velocity ray keeps its crossing point until a contact changes it, so the plan is
+    made only when the ball's velocity changes (a kick, a contact, the ball stopping: :meth:`plan`) and
+    :meth:`step` follows it one physics step at a time.
+    """
+
+    def __init__(self, raw: Any, line_x: float, half_goal: float, speed: float, dt: float, y: float) -> None:
+        self.raw = raw
+        self.line_x = line_x
+        self.half_goal = half_goal
+        self.speed = speed
+        self.dt = dt
+        self.target = y  # where on its line it is heading, m
+        self.steps_left = 0  # physics steps of full-speed motion left
+        self.moving = False
+
+    def plan(self, ball_raw: Any) -> bool:
+        """Head for the target of the ball's current roll; True if the keeper started moving now."""
+        keeper = self.raw
+        y = get_position(keeper).y
+        bp, bv = get_position(ball_raw), get_velocity(ball_raw)
+        target = keeper_target(y, bp.x, bp.y, bv.x, bv.y, self.line_x, -self.half_goal, self.half_goal)
+        self.target = target
+        gap = target - y
+        if abs(gap) < 1e-12:
+            set_velocity(keeper, (0.0, 0.0))
+            self.moving = False
+            return False
+        # Full-speed steps, then one short step that lands on the target exactly.
+        self.steps_left = math.floor(abs(gap) / (self.speed * self.dt))
+        set_velocity(keeper, (0.0, math.copysign(self.speed, gap)))
+        if self.steps_left == 0:
+            set_velocity(keeper, (0.0, gap / self.dt))
+        started = not self.moving
+        self.moving = True
+        return started
+
+    def step(self) -> None:
+        """Advance the plan by one physics step (call after each physics step while :attr:`moving`)."""
+        keeper = self.raw
+        if self.steps_left > 0:
+            self.steps_left -= 1
+            if self.steps_left == 0:
+                gap = self.target - get_position(keeper).y
+                set_velocity(keeper, (0.0, gap / self.dt))
+            return
+        # The short step has run: sit exactly on the target, on the line.
+        set_position(keeper, (self.line_x, self.target))
+        set_velocity(keeper, (0.0, 0.0))
+        self.moving = False

@@ -9,7 +9,8 @@ import numpy as np
 from gymnasium import spaces
 
 from marl_envs.core import validation
-from marl_envs.free_kick.env import ATTACKER_0, ATTACKER_1, ATTACKERS, FreeKickEnv
+from marl_envs.free_kick.env import FreeKickEnv
+from marl_envs.free_kick.roles import ATTACKER_0, ATTACKER_1, ATTACKERS
 
 
 class FreeKickJALEnv(gymnasium.Env):

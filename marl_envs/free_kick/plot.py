@@ -15,7 +15,9 @@ from typing import Any
 import numpy as np
 
 from marl_envs.core.soccer_field import HalfField
-from marl_envs.free_kick.env import ATTACKER_0, ATTACKER_1, DEFENDER, KEEPER, EpisodeRecord, FreeKickEnv
+from marl_envs.free_kick.env import FreeKickEnv
+from marl_envs.free_kick.record import EpisodeRecord
+from marl_envs.free_kick.roles import ATTACKER_0, ATTACKER_1, DEFENDER, KEEPER
 
 STYLE = {
     ATTACKER_0: ("#d7301f", "attacker_0"),

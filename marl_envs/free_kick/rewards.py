@@ -2,13 +2,16 @@
 
 Positions are ``(x, y)`` pairs in metres; ``before`` is the time step ``t - 1``, ``after`` the time
 step ``t``. Positive terms mean progress: an attacker closer to the ball, a ball closer to a teammate
-or to the goal.
+or to the goal. :func:`step_rewards` assembles them into each attacker's reward of one env step.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+
+from marl_envs.free_kick.record import BALL_AT, POSE_AT, State
+from marl_envs.free_kick.roles import ATTACKER_0, ATTACKER_1, ATTACKERS
 
 Point = tuple[float, float]
 
@@ -61,3 +64,58 @@ def individual_reward(approach: float, pass_term: float, shot_term: float, goal:
 def team_reward(approaches: Sequence[float], passes: Sequence[float], shot_term: float, goal: float) -> float:
     """Eq. 16: ``R = sum_i D_{A_i}^B + max({D_B^{A_i}}_i, D_B^G) + G``."""
     return sum(approaches) + max([*passes, shot_term]) + goal
+
+
+def zero_terms(reward_mode: str) -> dict[str, float]:
+    """The reward terms of ``infos[agent]["reward_terms"]`` before anything happened (at reset)."""
+    if reward_mode == "team":
+        return {"approach_ball": 0.0, "pass_attacker_0": 0.0, "pass_attacker_1": 0.0, "shoot": 0.0, "goal": 0.0}
+    return {"approach_ball": 0.0, "pass": 0.0, "shoot": 0.0, "goal": 0.0}
+
+
+def step_rewards(
+    before: State,
+    after: State,
+    scored: bool,
+    agents: Sequence[str],
+    *,
+    reward_mode: str,
+    credited: Mapping[str, bool],
+    left_post: Point,
+    right_post: Point,
+    goal_reward: float,
+) -> tuple[dict[str, float], dict[str, dict[str, float]]]:
+    """Each live attacker's reward of one env step from the world ``before`` and ``after`` it.
+
+    ``credited[agent]`` says whether the attacker pushed the ball (the env's ``credit`` rule); it
+    gates the pass and shot terms of the individual reward (eq. 9) and is ignored by the team's
+    (eq. 16). Returns the rewards and, per attacker, the terms they were summed from.
+    """
+    b, a = BALL_AT, BALL_AT + 1
+    ball_before, ball_after = (before[b], before[a]), (after[b], after[a])
+    goal = goal_bonus(scored, goal_reward)
+    shot = ball_to_goal(ball_before, ball_after, left_post, right_post)
+    position = {
+        agent: ((before[i], before[i + 1]), (after[i], after[i + 1]))
+        for agent, i in ((ATTACKER_0, POSE_AT[ATTACKER_0]), (ATTACKER_1, POSE_AT[ATTACKER_1]))
+    }
+    approach = {agent: approach_ball(ball_after, position[agent][0], position[agent][1]) for agent in ATTACKERS}
+    passes = {agent: ball_to_player(ball_before, ball_after, position[agent][1]) for agent in ATTACKERS}
+    if reward_mode == "team":
+        total = team_reward(list(approach.values()), list(passes.values()), shot, goal)
+        team_terms = {
+            "approach_ball": approach[ATTACKER_0] + approach[ATTACKER_1],
+            "pass_attacker_0": passes[ATTACKER_0],
+            "pass_attacker_1": passes[ATTACKER_1],
+            "shoot": shot,
+            "goal": goal,
+        }
+        return dict.fromkeys(agents, total), {agent: dict(team_terms) for agent in agents}
+    out, terms = {}, {}
+    for agent in agents:
+        mate = ATTACKER_1 if agent == ATTACKER_0 else ATTACKER_0
+        pass_term = passes[mate] if credited[agent] else 0.0
+        shot_term = shot if credited[agent] else 0.0
+        out[agent] = individual_reward(approach[agent], pass_term, shot_term, goal)
+        terms[agent] = {"approach_ball": approach[agent], "pass": pass_term, "shoot": shot_term, "goal": goal}
+    return out, terms

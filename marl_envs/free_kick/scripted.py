@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 
 from marl_envs.core.geometry import wrap_angle
-from marl_envs.free_kick.env import ATTACKER_0, ATTACKER_1, ATTACKERS, FreeKickEnv
+from marl_envs.free_kick.env import FreeKickEnv
+from marl_envs.free_kick.roles import ATTACKER_0, ATTACKER_1, ATTACKERS
 
 TACTICS = ("pass", "direct")
 

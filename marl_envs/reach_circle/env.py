@@ -193,9 +193,9 @@ class ReachCircleEnv(ReplayCopy, ParallelEnv):
         self.max_speed = validation.check_positive("max_speed", max_speed)
         self.max_accel = validation.check_positive("max_accel", max_accel)
         self.margin = validation.check_non_negative("margin", margin)
-        self.frame_rate = _check_count("frame_rate", frame_rate)
-        self.frames_per_decision = _check_count("frames_per_decision", frames_per_decision)
-        self.substeps = _check_count("substeps", substeps)
+        self.frame_rate = validation.check_count("frame_rate", frame_rate)
+        self.frames_per_decision = validation.check_count("frames_per_decision", frames_per_decision)
+        self.substeps = validation.check_count("substeps", substeps)
         self.frame_time = 1.0 / self.frame_rate  # seconds per vision frame
         self.decision_period = self.frames_per_decision * self.frame_time  # seconds per env step
         self.latency = validation.check_non_negative("latency", latency)
@@ -209,7 +209,7 @@ class ReachCircleEnv(ReplayCopy, ParallelEnv):
                 f"centre, but the field only has room for {room:g} m (half its smaller side less the robot)"
             )
         if max_cycles is not None:
-            self.max_cycles = _check_count("max_cycles", max_cycles)
+            self.max_cycles = validation.check_count("max_cycles", max_cycles)
             self.max_time = self.max_cycles * self.decision_period
         else:
             self.max_time = validation.check_positive("max_time", max_time)
@@ -566,12 +566,6 @@ def _speed_capped(body: Any, vmax: float, vx: float, vy: float) -> tuple[float, 
     vx, vy = vx * scale, vy * scale
     pymunk_fast.set_velocity(body, (vx, vy))
     return vx, vy
-
-
-def _check_count(name: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return int(value)
 
 
 def parallel_env(**kwargs: Any) -> ReachCircleEnv:
