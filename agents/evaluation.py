@@ -27,7 +27,9 @@ from typing import Any
 from agents.checkpoint import RunLock
 from agents.config import LearnerEntry, RunConfig, load_run_dir_config, recorded_differences
 from agents.random_learner import Config as RandomConfig
-from agents.trainer import Runner, Trainer, checkpoint_at, evaluate_runner, latest_checkpoint
+from agents.run_dir import checkpoint_at, latest_checkpoint
+from agents.runner import Runner, evaluate_runner
+from agents.trainer import Trainer
 
 
 def resolve_checkpoint(run_dir: str | Path, checkpoint: str | int | None = None) -> Path:

@@ -51,8 +51,9 @@ from pathlib import Path
 from typing import Any
 
 from agents.config import RunConfig
+from agents.env_factory import make_env
 from agents.evaluation import policy_config
-from agents.trainer import Runner, make_env
+from agents.runner import Runner
 
 __all__ = ["AgentPolicy", "FunctionPolicy", "Policies", "load"]
 

@@ -318,7 +318,7 @@ def run_state(run_dir: str | Path, config: Any) -> str:
     (the resumed run ends exactly as a fresh one would); a finished run is skipped.
     """
     from agents.config import recorded_differences
-    from agents.trainer import latest_checkpoint
+    from agents.run_dir import latest_checkpoint
 
     run_dir = Path(run_dir)
     recorded = recorded_differences(run_dir, config)
@@ -346,7 +346,7 @@ def run_state(run_dir: str | Path, config: Any) -> str:
 def run_is_finished(run_dir: str | Path) -> bool:
     """True when the run directory holds the checkpoint of its last training episode."""
     from agents.config import read_yaml, run_config_from_dict
-    from agents.trainer import latest_checkpoint
+    from agents.run_dir import latest_checkpoint
 
     run_dir = Path(run_dir)
     path = run_dir / "config.yaml"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import agents
-import agents.trainer as trainer_module
+import agents.runner as runner_module
 from agents.config import load_run_config
 from agents.evaluation import evaluate, policy_config
 from agents.load import AgentPolicy, FunctionPolicy, Policies
@@ -49,7 +49,7 @@ def _team_run(tmp_path: Path, joint_observation: str) -> Path:
 def _recorded_evaluation(monkeypatch, config, episodes: int, seed: int) -> tuple[list[dict], dict]:
     """marl evaluate's own code path, with every action it hands the env recorded."""
     recorded: list[dict] = []
-    make_env = trainer_module.make_env
+    make_env = runner_module.make_env
 
     def recording_make_env(env_id, kwargs=None):
         env = make_env(env_id, kwargs)
@@ -62,9 +62,9 @@ def _recorded_evaluation(monkeypatch, config, episodes: int, seed: int) -> tuple
         env.step = recording_step
         return env
 
-    monkeypatch.setattr(trainer_module, "make_env", recording_make_env)
+    monkeypatch.setattr(runner_module, "make_env", recording_make_env)
     summary = evaluate(config, episodes, seed)
-    monkeypatch.setattr(trainer_module, "make_env", make_env)
+    monkeypatch.setattr(runner_module, "make_env", make_env)
     return recorded, summary
 
 

@@ -352,7 +352,7 @@ def test_resuming_a_long_run_keeps_a_bounded_window_not_every_row(tmp_path):
     short_held, _ = resume_memory(50)
     long_held, trainer = resume_memory(1000)
     assert isinstance(trainer.history, RunHistory) and len(trainer.history) == 1000
-    assert len(trainer._tail) <= 5 and len(trainer._recent) == 100  # the display's window, nothing more
+    assert len(trainer.recent.tail) <= 5 and len(trainer.recent.headline) == 100  # the display's window, nothing more
     # Holding 950 more rows (about 1 kB each as dicts) would add about 1 MB; the window adds nothing.
     assert long_held - short_held < 200_000, (short_held, long_held)
     rows = [json.loads(line) for line in (tmp_path / "run_1000" / "metrics.jsonl").read_text().splitlines()]

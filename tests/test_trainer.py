@@ -16,7 +16,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 import agents.config
-import agents.trainer
+import agents.runner
 from agents import checkpoint
 from agents.base import Learner
 from agents.config import load_run_config
@@ -59,12 +59,12 @@ class Recorder(Learner):
 @pytest.fixture
 def recorder_type(monkeypatch):
     module = types.SimpleNamespace(Config=RecordConfig, build=Recorder)
-    real = agents.trainer.learner_module
+    real = agents.runner.learner_module
 
     def lookup(kind):
         return module if kind == "record" else real(kind)
 
-    monkeypatch.setattr(agents.trainer, "learner_module", lookup)
+    monkeypatch.setattr(agents.runner, "learner_module", lookup)
     monkeypatch.setattr(agents.config, "learner_module", lookup)
 
 

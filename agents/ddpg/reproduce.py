@@ -48,8 +48,9 @@ from agents.ddpg.validation import (
     validate_run,
     validations_from_history,
 )
+from agents.runner import Runner
 from agents.sweep import BACKENDS, run_jobs
-from agents.trainer import Runner, Trainer
+from agents.trainer import Trainer
 
 APPROACHES = ("il", "jal")
 DEFAULT_CONFIG = Path("configs/free_kick/reproduce_ddpg.yaml")
