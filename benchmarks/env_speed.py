@@ -1,31 +1,37 @@
 """Env throughput on one core, side by side with peer libraries in the same process.
 
-    python benchmarks/env_speed.py                 # every comparison
+    python benchmarks/env_speed.py                 # every comparison, 6 s per side
     python benchmarks/env_speed.py --only circle   # one comparison
-    python benchmarks/env_speed.py --json out.json # also write the figures as JSON
+    python benchmarks/env_speed.py --quick --out /tmp/env_speed   # 1 s per side, one round
 
 Each measurement plays random actions (pre-drawn from a seeded numpy RNG, so sampling costs the same
 for every library) for a fixed wall-clock time, resetting whenever an episode ends, and the peers run
 in alternating rounds with ours so machine noise hits both alike. Absolute figures drift on a shared
-machine; the ratios are the result.
+machine; the ratios are the result. A peer that fails (not installed, or raising) is recorded as
+failed and the other sides still run. Writes OUT.json and OUT.md (``--out``).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 # One core: keep numpy/torch from spreading over threads (set before they are imported).
 for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the shared helpers (_cli, _results)
+from _cli import add_common_arguments, out_path, pick  # noqa: E402
+from _results import INSTALL_BENCH, Failed, Sides, write_results  # noqa: E402
 
 
 def run_parallel_env(env, seconds: float, seed: int = 0) -> tuple[int, float]:
@@ -94,10 +100,6 @@ def mpe_simple_push_steps_per_second(seconds: float) -> float:
 
 
 # -- free kick vs VMAS football 2v2 and mpe2 simple_tag --------------------------------------------
-class PeerUnavailableError(Exception):
-    """A peer that cannot run here (not installed, or failing to start): reported, never faked."""
-
-
 def free_kick_game_seconds_per_second(seconds: float) -> float:
     """Simulated game seconds per wall second of one free_kick_v0 env (1 s per step; the step that ends
     an episode counts only the physics it ran, ``infos[agent]["dt"]``)."""
@@ -127,11 +129,9 @@ def vmas_football_game_seconds_per_second(seconds: float) -> float:
     """VMAS ``football`` at 2 vs 2 (two learning blue agents, VMAS's scripted red AI), ``VMAS_ENVS`` envs
     batched on the CPU with one torch thread. Game seconds = steps x envs x ``world.dt`` (0.1 s). Envs are
     not reset after a goal: VMAS keeps simulating them, so every step is still that much game time."""
-    try:
-        import torch
-        import vmas
-    except ImportError as err:
-        raise PeerUnavailableError(f"vmas is not installed ({err}); pip install vmas") from err
+    import torch
+    import vmas
+
     torch.set_num_threads(1)
     env = vmas.make_env(
         "football",
@@ -191,26 +191,35 @@ COMPARISONS: dict[str, Comparison] = {
 }
 
 
-def measure(comparison: Comparison, seconds: float, rounds: int) -> dict:
+def measure(comparison: Comparison, seconds: float, rounds: int, sides: Sides | None = None) -> dict:
     """Alternate ours and the peers for ``rounds`` rounds; the median of each is its figure.
 
-    A peer that raises :class:`PeerUnavailableError` is reported as skipped (its figure and ratio are None).
+    A side that raises is recorded under ``"failed"`` with its error's first line (by ``sides``) and
+    left out of the later rounds; its figure and ratio are None.
     """
-    sides = [comparison.ours, *comparison.peers]
-    samples: dict[str, list[float]] = {label: [] for label, _ in sides}
-    skipped: dict[str, str] = {}
-    for _ in range(rounds):
-        for label, fn in sides:
-            if label in skipped:
-                continue
-            try:
-                samples[label].append(fn(seconds / rounds))
-            except PeerUnavailableError as reason:
-                skipped[label] = str(reason)
-    figures = {label: statistics.median(values) if values else None for label, values in samples.items()}
+    sides = sides if sides is not None else Sides()
     ours_label = comparison.ours[0]
+    everyone = [comparison.ours, *comparison.peers]
+    samples: dict[str, list[float]] = {label: [] for label, _ in everyone}
+    failed: dict[str, str] = {}
+    for _ in range(rounds):
+        for label, fn in everyone:
+            if label in failed:
+                continue
+            value = sides.run(
+                label, lambda fn=fn: fn(seconds / rounds), ours=label == ours_label, install=INSTALL_BENCH
+            )
+            if isinstance(value, Failed):
+                failed[label] = value.error
+            else:
+                samples[label].append(value)
+    figures = {
+        label: statistics.median(values) if values and label not in failed else None
+        for label, values in samples.items()
+    }
     ratios = {
-        label: None if figures[label] is None else figures[ours_label] / figures[label] for label, _ in comparison.peers
+        label: None if figures[label] is None or figures[ours_label] is None else figures[ours_label] / figures[label]
+        for label, _ in comparison.peers
     }
     first_ratio = ratios[comparison.peers[0][0]]
     return {
@@ -219,41 +228,88 @@ def measure(comparison: Comparison, seconds: float, rounds: int) -> dict:
         "figures": figures,
         "samples": samples,
         "ratio_vs": ratios,
-        "skipped": skipped,
+        "failed": failed,
         "target": comparison.target,
         "meets_target": None if first_ratio is None else first_ratio >= comparison.target,
     }
 
 
-def main(argv: list[str] | None = None) -> int:
+def _verdict(meets: bool | None) -> str:
+    return "not measured" if meets is None else ("met" if meets else "missed")
+
+
+def markdown(results: dict) -> str:
+    """One table per comparison: each side's figure (or why it has none) and its ratio."""
+    lines = [f"Env throughput, `{results['command']}` ({results['machine']}).", ""]
+    for name, result in ((n, r) for n, r in results.items() if n in COMPARISONS):
+        lines += [
+            f"**{name}**: {result['name']}, {result['metric']}; target: ours at least {result['target']:g}x the "
+            f"first peer ({_verdict(result['meets_target'])})",
+            "",
+            "| side | figure | ours / side |",
+            "|---|---|---|",
+        ]
+        for label, value in result["figures"].items():
+            if label in result["failed"]:
+                lines.append(f"| {label} | failed: {result['failed'][label]} | |")
+                continue
+            ratio = result["ratio_vs"].get(label)
+            cell = "ours" if label not in result["ratio_vs"] else ("" if ratio is None else f"{ratio:.2f}x")
+            lines.append(f"| {label} | {value:,.0f} | {cell} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The script's options (``marl bench env-speed --help``)."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--only", default=",".join(COMPARISONS), help=f"comma list of {sorted(COMPARISONS)}")
-    parser.add_argument("--seconds", type=float, default=6.0, help="wall time per side per comparison")
-    parser.add_argument("--rounds", type=int, default=3, help="alternating rounds per comparison")
-    parser.add_argument("--json", help="write the results to this JSON file")
+    parser.add_argument("--rounds", type=int, default=None, help="alternating rounds per comparison (3; --quick 1)")
+    add_common_arguments(
+        parser,
+        "env_speed",
+        quick="1 s per side and comparison, one round",
+        seconds="wall time per side per comparison, split over the rounds (default 6)",
+        json_alias=True,
+    )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
     args = parser.parse_args(argv)
+    args.seconds = pick(args.seconds, args.quick, 1.0, 6.0)
+    args.rounds = pick(args.rounds, args.quick, 1, 3)
+    if args.rounds < 1:
+        parser.error(f"--rounds must be at least 1, got {args.rounds}")
+    out = out_path(args)
     selected = [name.strip() for name in args.only.split(",") if name.strip()]
     unknown = [name for name in selected if name not in COMPARISONS]
     if unknown:
         parser.error(f"unknown comparison(s) {unknown}; choose from {sorted(COMPARISONS)}")
-    results = {"machine": f"{platform.processor() or platform.machine()}, python {platform.python_version()}"}
+    command = " ".join(["python", "benchmarks/env_speed.py", *(sys.argv[1:] if argv is None else argv)])
+    results: dict = {
+        "command": command,
+        "machine": f"{platform.processor() or platform.machine()}, python {platform.python_version()}",
+        "seconds": args.seconds,
+        "rounds": args.rounds,
+    }
+    sides = Sides()
     for name in selected:
-        result = measure(COMPARISONS[name], args.seconds, args.rounds)
-        results[name] = result
+        result = measure(COMPARISONS[name], args.seconds, args.rounds, sides)
+        results[name] = result  # top-level keys, as the json has always had them
         print(f"{result['name']}  [{result['metric']}]")
         for label, value in result["figures"].items():
             if value is None:
-                print(f"  {label:32s}      skipped: {result['skipped'][label]}")
+                print(f"  {label:32s}      failed: {result['failed'][label]}")
             else:
                 print(f"  {label:32s} {value:12,.0f}")
         for i, (label, ratio) in enumerate(result["ratio_vs"].items()):
             if ratio is not None:
                 target = f" (target {result['target']:g}x)" if i == 0 else ""
                 print(f"  ratio vs {label}: {ratio:.2f}x{target}")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(results, fh, indent=2)
-    return 0
+    write_results(out, results, markdown(results))
+    return sides.exit_code()
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
     python benchmarks/learner_speed.py                       # every learner below
     python benchmarks/learner_speed.py --learner grawolf --episodes 1000
+    python benchmarks/learner_speed.py --quick --out /tmp/learner_speed   # 100 episodes, one round
 
 GraWoLF: self-play training on ``reach_circle_v0`` through the ordinary :class:`~agents.trainer.Trainer`
 (the embedded default config: both sides GraWoLF, wolf variant), reported as simulated seconds per
@@ -12,17 +13,23 @@ paper's 4000 trials took 6-7 hours of real time; the target is 1000x real time.
 Each learner is one function ``bench_<name>(args) -> dict``; ``main`` runs the selected ones and prints
 one table. Run it on an otherwise idle machine: the main numbers are wall-clock; the "per cpu s" column
 divides by the process's CPU time instead, which is less sensitive to other processes on the machine.
+A learner whose measurement raises is recorded as failed and the others still run (the DDPG comparison's
+SB3 side can fail alone: see ``benchmarks/ddpg_speed.py``). Writes OUT.json and OUT.md (``--out``).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the shared helpers (_cli, _results)
+from _cli import Deadline, add_common_arguments, out_path, pick, run_trainer
+from _results import Failed, Sides, write_results
 
 from agents.config import load_run_config
 from agents.trainer import Runner, Trainer, episode_seed
@@ -38,47 +45,56 @@ def _pin_one_core() -> None:
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
 
 
-def _train(overrides: list[str], episodes: int) -> tuple[float, float, float, int]:
-    """(wall seconds, CPU seconds, simulated seconds, env steps) of ``episodes`` training episodes."""
+def _train(overrides: list[str], episodes: int, seconds: float | None = None) -> tuple[float, float, float, int, int]:
+    """(wall seconds, CPU seconds, simulated seconds, env steps, episodes) of ``episodes`` training
+    episodes, or of those trained before ``seconds`` passed (checked every 50 episodes)."""
     config = load_run_config(None, [f"train.episodes={episodes}", "eval.every=0", "train.progress=off", *overrides])
     trainer = Trainer(config)
     started, cpu = time.perf_counter(), time.process_time()
-    history = trainer.run().history
+    history = run_trainer(trainer, seconds).history
     wall, cpu = time.perf_counter() - started, time.process_time() - cpu
     rows = [r for r in history if r["kind"] == "episode"]
-    return wall, cpu, sum(r["time"] for r in rows), sum(r["steps"] for r in rows)
+    return wall, cpu, sum(r["time"] for r in rows), sum(r["steps"] for r in rows), len(rows)
 
 
-def _frozen(trainer_overrides: list[str], train_episodes: int, episodes: int) -> tuple[float, float, float, int]:
-    """Trained GraWoLF policies acting only (no learning), as in evaluations."""
+def _frozen(
+    trainer_overrides: list[str], train_episodes: int, episodes: int, seconds: float | None = None
+) -> tuple[float, float, float, int, int]:
+    """Trained GraWoLF policies acting only (no learning), as in evaluations. ``seconds`` caps the
+    training of the policies and, separately, the measured acting (checked after every episode)."""
     config = load_run_config(
         None, [f"train.episodes={train_episodes}", "eval.every=0", "train.progress=off", *trainer_overrides]
     )
     trainer = Trainer(config)
-    trainer.run()
+    run_trainer(trainer, seconds)
     runner: Runner = trainer.runner
+    deadline = Deadline(seconds)
+    results = []
     started, cpu = time.perf_counter(), time.process_time()
-    results = [runner.play(episode_seed(99, k), learn=False) for k in range(episodes)]
+    for k in range(episodes):
+        results.append(runner.play(episode_seed(99, k), learn=False))
+        if deadline.passed():
+            break
     wall, cpu = time.perf_counter() - started, time.process_time() - cpu
-    return wall, cpu, sum(r.time for r in results), sum(r.steps for r in results)
+    return wall, cpu, sum(r.time for r in results), sum(r.steps for r in results), len(results)
 
 
-def bench_grawolf(args: argparse.Namespace) -> dict[str, Any]:
+def bench_grawolf(args: argparse.Namespace, sides: Sides) -> dict[str, Any]:
     """The three measurements in turn, ``--rounds`` times; each row is its median round (noisy machines)."""
-    episodes = args.episodes
+    episodes, seconds = args.episodes, args.seconds
     random_sides = ["learners.*.type=random", "learners.*.config={}"]
     measurements = (
-        ("random v random (peer: env + trainer)", lambda: _train(random_sides, episodes)),
-        ("GraWoLF self-play training", lambda: _train([], episodes)),
-        ("GraWoLF frozen policies (evaluation)", lambda: _frozen([], episodes, episodes)),
+        ("random v random (peer: env + trainer)", lambda: _train(random_sides, episodes, seconds)),
+        ("GraWoLF self-play training", lambda: _train([], episodes, seconds)),
+        ("GraWoLF frozen policies (evaluation)", lambda: _frozen([], episodes, episodes, seconds)),
     )
     rounds: dict[str, list[dict[str, float]]] = {label: [] for label, _ in measurements}
     for _ in range(args.rounds):
         for label, measure in measurements:
-            wall, cpu, simulated, steps = measure()
+            wall, cpu, simulated, steps, played = measure()
             rounds[label].append(
                 {
-                    "episodes": episodes,
+                    "episodes": played,
                     "wall_s": wall,
                     "cpu_s": cpu,
                     "simulated_s": simulated,
@@ -95,7 +111,7 @@ def bench_grawolf(args: argparse.Namespace) -> dict[str, Any]:
     train = rows["GraWoLF self-play training"]
     train["ratio_to_peer"] = train["realtime_factor"] / rows["random v random (peer: env + trainer)"]["realtime_factor"]
     # The paper's protocol: 4000 trials; at this run's mean trial length.
-    mean_trial = train["simulated_s"] / episodes
+    mean_trial = train["simulated_s"] / train["episodes"]
     train["projected_4000_trials_s"] = 4000 * mean_trial / train["realtime_factor"]
     train["note"] = (
         f"target {TARGET_REALTIME}x real time: {'met' if train['realtime_factor'] >= TARGET_REALTIME else 'MISSED'}; "
@@ -104,12 +120,13 @@ def bench_grawolf(args: argparse.Namespace) -> dict[str, Any]:
     return {"learner": "grawolf", "env": "reach_circle_v0", "rows": rows}
 
 
-def bench_ddpg(args: argparse.Namespace) -> dict[str, Any]:
+def bench_ddpg(args: argparse.Namespace, sides: Sides) -> dict[str, Any]:
     """DDPG-JAL training on free_kick_v0 (the paper's schedule) beside SB3's DDPG on FreeKickJAL-v0.
 
     The comparison of ``benchmarks/ddpg_speed.py`` (alternating rounds, one torch thread, the same
     networks, batch, buffer, gamma, tau and learning rates, one gradient step per episode), with
-    ``--episodes`` split over three rounds per side. Target: 1.5x SB3's episodes per second.
+    ``--episodes`` split over three rounds per side (``--quick``: one round of 100). Target: 1.5x SB3's
+    episodes per second. A side that fails (SB3 missing, say) gets a ``{"failed": ...}`` row.
     """
     import importlib.util
     from pathlib import Path
@@ -117,8 +134,12 @@ def bench_ddpg(args: argparse.Namespace) -> dict[str, Any]:
     spec = importlib.util.spec_from_file_location("ddpg_speed", Path(__file__).with_name("ddpg_speed.py"))
     ddpg_speed = sys.modules["ddpg_speed"] = importlib.util.module_from_spec(spec)  # dataclasses look it up
     spec.loader.exec_module(ddpg_speed)
-    result = ddpg_speed.compare(episodes=max(args.episodes // 3, 100), rounds=3)
-    rows = {}
+    if args.quick:
+        episodes, rounds = 100, 1
+    else:
+        episodes, rounds = max(args.episodes // 3, 100), 3
+    result = ddpg_speed.compare(episodes=episodes, rounds=rounds, seconds=args.seconds, sides=sides)
+    rows: dict[str, dict[str, Any]] = {}
     for side in result["sides"].values():
         rows[side.name] = {
             "episodes": side.episodes,
@@ -131,34 +152,93 @@ def bench_ddpg(args: argparse.Namespace) -> dict[str, Any]:
             "us_per_step": 1e6 * side.seconds / side.steps,
             "episodes_per_s": side.episodes / side.seconds,
         }
-    ours, paper = rows[result["sides"]["ours"].name], rows[result["sides"]["paper"].name]
-    ours["note"] = (
-        f"{ours['episodes_per_s']:.1f} episodes/s: {result['ratio']:.2f}x SB3's "
-        f"({result['cpu_ratio']:.2f}x in CPU time; target {ddpg_speed.TARGET_RATIO}x)"
-    )
-    paper["note"] = (
-        f"{paper['episodes_per_s']:.1f} episodes/s; a 400 000-episode run projected at "
-        f"{result['projected_400k_hours']:.2f} h of one core (target < {ddpg_speed.TARGET_FULL_RUN_HOURS} h)"
-    )
+    for key, error in result["failed"].items():
+        rows[result["names"][key]] = Failed(error).record()
+    ours, paper = result["sides"].get("ours"), result["sides"].get("paper")
+    if ours is not None and result["ratio"] is not None:
+        row = rows[ours.name]
+        row["note"] = (
+            f"{row['episodes_per_s']:.1f} episodes/s: {result['ratio']:.2f}x SB3's "
+            f"({result['cpu_ratio']:.2f}x in CPU time; target {ddpg_speed.TARGET_RATIO}x)"
+        )
+    if paper is not None:
+        row = rows[paper.name]
+        row["note"] = (
+            f"{row['episodes_per_s']:.1f} episodes/s; a 400 000-episode run projected at "
+            f"{result['projected_400k_hours']:.2f} h of one core (target < {ddpg_speed.TARGET_FULL_RUN_HOURS} h)"
+        )
     return {"learner": "ddpg", "env": "free_kick_v0", "rows": rows}
 
 
-BENCHMARKS: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {"grawolf": bench_grawolf, "ddpg": bench_ddpg}
+BENCHMARKS: dict[str, Callable[[argparse.Namespace, Sides], dict[str, Any]]] = {
+    "grawolf": bench_grawolf,
+    "ddpg": bench_ddpg,
+}
+COLUMNS = ("episodes", "wall_s", "cpu_s", "simulated_s", "realtime_factor", "realtime_factor_cpu", "us_per_step")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The script's options (``marl bench learner-speed --help``)."""
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--learner", nargs="+", choices=sorted(BENCHMARKS), default=sorted(BENCHMARKS))
+    parser.add_argument("--episodes", type=int, default=None, help="training episodes per measurement (1000)")
+    parser.add_argument("--rounds", type=int, default=None, help="GraWoLF: repeat the measurements, report the median")
+    parser.add_argument("--all-cores", action="store_true", help="do not pin the process to one core")
+    add_common_arguments(
+        parser,
+        "learner_speed",
+        quick="100 episodes, one round (DDPG: one round of 100 episodes per side after the warm-ups)",
+        seconds="caps each measurement at S seconds of wall time: it stops after --episodes episodes or S "
+        "seconds, whichever comes first (training reads the clock every 50 episodes), and the row reports the "
+        "episodes it ran; DDPG: caps each round of each side",
+        json_alias=True,
+    )
+    return parser
+
+
+def markdown(results: dict[str, Any]) -> str:
+    """One table per learner, failed rows with their error."""
+    lines = [f"Learner training speed, `{results['command']}`:", ""]
+    for result in results["learners"]:
+        lines += [
+            f"**{result['learner']}** on {result['env']}",
+            "",
+            "| run | episodes | wall s | cpu s | sim s | x real time | (per cpu s) | us/step |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for label, row in result["rows"].items():
+            if "failed" in row:
+                lines.append(f"| {label} | failed: {row['failed']} | | | | | | |")
+                continue
+            episodes, *rest = (row[column] for column in COLUMNS)
+            cells = [f"{episodes}", *(f"{value:.2f}" for value in rest[:2]), f"{rest[2]:.1f}"]
+            cells += [f"{rest[3]:.0f}", f"{rest[4]:.0f}", f"{rest[5]:.1f}"]
+            lines.append(f"| {label} | {' | '.join(cells)} |")
+            if "note" in row:
+                lines.append(f"| | {row['note']} | | | | | | |")
+        lines.append("")
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--learner", nargs="+", choices=sorted(BENCHMARKS), default=sorted(BENCHMARKS))
-    parser.add_argument("--episodes", type=int, default=1000, help="training episodes per measurement")
-    parser.add_argument("--rounds", type=int, default=3, help="GraWoLF: repeat the measurements, report the median")
-    parser.add_argument("--json", help="also write the results to this JSON file")
-    parser.add_argument("--all-cores", action="store_true", help="do not pin the process to one core")
+    parser = build_parser()
     args = parser.parse_args(argv)
+    args.episodes = pick(args.episodes, args.quick, 100, 1000)
+    args.rounds = pick(args.rounds, args.quick, 1, 3)
+    for flag, value in (("--episodes", args.episodes), ("--rounds", args.rounds)):
+        if value < 1:
+            parser.error(f"{flag} must be at least 1, got {value}")
+    out = out_path(args)
     if not args.all_cores:
         _pin_one_core()
+    sides = Sides()
     results = []
     for name in args.learner:
-        result = BENCHMARKS[name](args)
+        # Our learner's measurement raising is our failure (exit 1), after the other learners ran.
+        result = sides.run(name, lambda name=name: BENCHMARKS[name](args, sides), ours=True)
+        if isinstance(result, Failed):
+            results.append({"learner": name, "env": "", "rows": {name: result.record()}})
+            continue
         results.append(result)
         print(f"\n{name} on {result['env']} (one core, {os.cpu_count()} cores on the machine)")
         print(
@@ -166,6 +246,9 @@ def main(argv: list[str] | None = None) -> int:
             f"{'(per cpu s)':>11s} {'us/step':>8s}"
         )
         for label, row in result["rows"].items():
+            if "failed" in row:
+                print(f"{label:42s} failed: {row['failed']}")
+                continue
             print(
                 f"{label:42s} {row['episodes']:8d} {row['wall_s']:7.2f} {row['cpu_s']:7.2f} {row['simulated_s']:8.1f} "
                 f"{row['realtime_factor']:11.0f} {row['realtime_factor_cpu']:11.0f} {row['us_per_step']:8.1f}"
@@ -177,10 +260,10 @@ def main(argv: list[str] | None = None) -> int:
                     f"{'':42s} speed relative to the peer: {row['ratio_to_peer']:.2f}; the paper's 4000 trials "
                     f"would take {row['projected_4000_trials_s']:.0f} s (6-7 h in the paper)"
                 )
-    if args.json:
-        with open(args.json, "w") as file:
-            json.dump(results, file, indent=1)
-    return 0
+    command = " ".join(["python", "benchmarks/learner_speed.py", *(sys.argv[1:] if argv is None else argv)])
+    summary = {"command": command, "cores": os.cpu_count(), "learners": results}
+    write_results(out, summary, markdown(summary))
+    return sides.exit_code()
 
 
 if __name__ == "__main__":
