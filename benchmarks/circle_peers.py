@@ -2,6 +2,7 @@
 
     python benchmarks/circle_peers.py --quick          # minutes: 2 seeds, 300 self-play trials
     python benchmarks/circle_peers.py                  # the paper's budget: 3 seeds x 4000 trials
+    python benchmarks/circle_peers.py --seconds 60     # each self-play run stops after 60 s at most
 
 Both sides train an attacker and a defender from scratch in self-play on ``reach_circle_v0`` for the
 same number of trials (episodes) and seeds. Each trained pair is then measured by the same code, our
@@ -20,8 +21,9 @@ wrapped as frozen learners (``benchmarks/_rllib_policy.py``):
 RLlib runs PPO on its new API stack through ``ParallelPettingZooEnv`` with one policy per agent, one
 local env runner (one core, like ours), gamma 0.8 ** 0.1 per 0.1 s step (0.8 per second), and a
 train batch of 2000 steps; it trains until its lifetime episode count reaches the budget. RLlib is an
-optional peer (``pip install "ray[rllib]"``, which pins gymnasium 1.2.2): without it that side is reported
-as skipped. Results go to ``benchmarks/results/circle_peers.{json,md}``.
+optional peer (``pip install "ray[rllib]"``, which pins gymnasium 1.2.2): without it, or if it raises,
+that side is recorded as failed with the error's first line and the run goes on (exit status 0 unless
+our side failed). Results go to ``benchmarks/results/circle_peers.{json,md}`` (``--out``).
 """
 
 from __future__ import annotations
@@ -39,7 +41,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # for _rllib_policy and _results
 
 import numpy as np
-from _results import write_results
+from _cli import Deadline, add_common_arguments, out_path, pick, run_trainer
+from _results import INSTALL_RLLIB, Failed, Sides, not_measured, seconds_note, write_results
 
 from agents import registry
 from agents.config import load_run_config, run_config_from_dict, to_dict
@@ -103,7 +106,8 @@ def ours(seed: int, args: argparse.Namespace, work: Path) -> dict:
     config.checkpoint.keep_at = []
     run_dir = work / f"grawolf_seed{seed}"
     start = time.perf_counter()
-    Trainer(config, run_dir, progress=False).run()
+    trainer = Trainer(config, run_dir, progress=False)
+    run_trainer(trainer, args.seconds)  # to --episodes, or until --seconds pass
     wall = time.perf_counter() - start
     frozen = {}
     cfg, _ = policy_config(run_dir)  # every learner frozen at the run's last checkpoint
@@ -111,7 +115,7 @@ def ours(seed: int, args: argparse.Namespace, work: Path) -> dict:
         entry = cfg.learners[side]
         frozen[side] = {"type": entry.type, "frozen": True, "init": entry.init, "config": to_dict(entry.config)}
     result = measure_pair(f"grawolf_seed{seed}", frozen["attacker"], frozen["defender"], seed, args, work)
-    return {**result, "train_wall_s": wall}
+    return {**result, "train_wall_s": wall, "train_episodes": trainer.episode}
 
 
 def rllib_ppo(seed: int, args: argparse.Namespace, work: Path) -> dict:
@@ -146,9 +150,12 @@ def rllib_ppo(seed: int, args: argparse.Namespace, work: Path) -> dict:
         )
         algo = config.build_algo()
         start = time.perf_counter()
+        deadline = Deadline(args.seconds)
         episodes = 0
         while episodes < args.episodes:
             episodes = int(algo.train()["env_runners"]["num_episodes_lifetime"])
+            if deadline.passed():
+                break
         wall = time.perf_counter() - start
         paths = {}
         for side in ("attacker", "defender"):
@@ -189,6 +196,7 @@ def markdown(results: dict) -> str:
         f"{results['eval_episodes']} evaluation episodes, challengers trained {results['challenge_episodes']} trials. "
         "Attacker's discounted reward (gamma 0.8/s), mean ± std over seeds; for the defender lower is better.",
         "",
+        *seconds_note(results.get("seconds")),
         f"Random v random: {results['random']['R_v_R']:.3f}",
         "",
         "| learner (self-play) | L v R (attacker ↑) | R v L (defender ↓) | challenger v L ↓ | feint v L ↓ "
@@ -196,8 +204,9 @@ def markdown(results: dict) -> str:
         "|---|---|---|---|---|---|---|",
     ]
     for side, data in results["sides"].items():
-        if "skipped" in data:
-            lines.append(f"| {side} | skipped: {data['skipped']} | | | | | |")
+        reason = not_measured(data)
+        if reason is not None:
+            lines.append(f"| {side} | {reason} | | | | | |")
             continue
         s = data["summary"]
         cells = [f"{s[k]['mean']:.3f} ± {s[k]['std']:.3f}" for k in MEASURES]
@@ -205,7 +214,7 @@ def markdown(results: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-PROTOCOL_KEYS = ("task", "measures", "seeds", "episodes", "eval_episodes", "challenge_episodes")
+PROTOCOL_KEYS = ("task", "measures", "seeds", "episodes", "seconds", "eval_episodes", "challenge_episodes")
 
 
 def earlier_sides(out: Path, results: dict[str, Any]) -> dict[str, Any]:
@@ -214,6 +223,7 @@ def earlier_sides(out: Path, results: dict[str, Any]) -> dict[str, Any]:
     if not path.exists():
         return {}
     earlier = json.loads(path.read_text())
+    # An older file has no "seconds": it ran without a time cap, which reads as None here too.
     if any(earlier.get(key) != results[key] for key in PROTOCOL_KEYS):
         return {}
     sides = earlier.get("sides", {})
@@ -222,58 +232,79 @@ def earlier_sides(out: Path, results: dict[str, Any]) -> dict[str, Any]:
     return sides
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The script's options (``marl bench circle --help``)."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--quick", action="store_true", help="small budget: 2 seeds, 300 trials, 200 eval episodes")
-    parser.add_argument("--seeds", type=int, nargs="+", default=None)
+    parser.add_argument("--seeds", type=int, nargs="+", default=None, help="default 0 1 2 (--quick: 0 1)")
     parser.add_argument("--episodes", type=int, default=None, help="self-play trials per run (default 4000)")
     parser.add_argument("--eval-episodes", type=int, default=None, help="default 1000")
     parser.add_argument("--challenge-episodes", type=int, default=None, help="default 4000")
     parser.add_argument("--eval-seed", type=int, default=2_000_000)
     parser.add_argument("--only", choices=["grawolf", "rllib_ppo"], nargs="+", default=["grawolf", "rllib_ppo"])
-    parser.add_argument(
-        "--out",
-        type=Path,
-        default=RESULTS / ("circle_peers_quick" if "--quick" in (argv or sys.argv) else "circle_peers"),
+    add_common_arguments(
+        parser,
+        "circle_peers",
+        quick="2 seeds, 300 self-play trials, 200 evaluation episodes, 300-trial challengers",
+        seconds="caps each self-play training run: it stops after --episodes trials or S seconds, whichever "
+        "comes first (ours reads the clock every 50 trials, RLlib after each training iteration), and the "
+        "record has the trials trained; challengers and evaluations keep their budgets",
     )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
     args = parser.parse_args(argv)
     quick = args.quick
-    args.seeds = args.seeds or ([0, 1] if quick else [0, 1, 2])
-    args.episodes = args.episodes or (300 if quick else 4000)
-    args.eval_episodes = args.eval_episodes or (200 if quick else 1000)
-    args.challenge_episodes = args.challenge_episodes or (300 if quick else 4000)
+    args.seeds = pick(args.seeds, quick, [0, 1], [0, 1, 2])
+    args.episodes = pick(args.episodes, quick, 300, 4000)
+    args.eval_episodes = pick(args.eval_episodes, quick, 200, 1000)
+    args.challenge_episodes = pick(args.challenge_episodes, quick, 300, 4000)
+    for flag, value in (
+        ("--episodes", args.episodes),
+        ("--eval-episodes", args.eval_episodes),
+        ("--challenge-episodes", args.challenge_episodes),
+    ):
+        if value < 1:
+            parser.error(f"{flag} must be at least 1, got {value}")
+    out = out_path(args)
     results: dict[str, Any] = {
         "task": "reach_circle_v0",
         "measures": list(MEASURES),
-        "command": " ".join(["python", *sys.argv]),
+        "command": " ".join(["python", "benchmarks/circle_peers.py", *(sys.argv[1:] if argv is None else argv)]),
         "seeds": args.seeds,
         "episodes": args.episodes,
+        "seconds": args.seconds,
         "eval_episodes": args.eval_episodes,
         "challenge_episodes": args.challenge_episodes,
         "random": random_baseline(args),
         "sides": {},
     }
-    sides = {"grawolf": ("GraWoLF (ours, numpy)", ours), "rllib_ppo": ("RLlib PPO (new API stack)", rllib_ppo)}
-    earlier = earlier_sides(args.out, results)
+    # key -> (label, function of one seed, ours?, how to install it)
+    everyone = {
+        "grawolf": ("GraWoLF (ours, numpy)", ours, True, None),
+        "rllib_ppo": ("RLlib PPO (new API stack)", rllib_ppo, False, INSTALL_RLLIB),
+    }
+    earlier = earlier_sides(out, results)
+    sides = Sides()
     with tempfile.TemporaryDirectory(prefix="circle_peers_") as tmp:
         work = Path(tmp)
-        for key in sides:
-            label, fn = sides[key]
+        for key, (label, fn, is_ours, install) in everyone.items():
             if key not in args.only:
                 if label in earlier:  # `--only` reran the other side: keep this one's earlier measurement
                     results["sides"][label] = earlier[label]
                 continue
-            try:
-                per_seed = [fn(seed, args, work) for seed in args.seeds]
-            except ImportError as err:
-                results["sides"][label] = {"skipped": f"not installed ({err.name})"}
-                print(f"{label}: skipped, {err}")
+            per_seed = sides.run(
+                label, lambda fn=fn: [fn(seed, args, work) for seed in args.seeds], ours=is_ours, install=install
+            )
+            if isinstance(per_seed, Failed):
+                results["sides"][label] = {**per_seed.record(), "command": results["command"]}
                 continue
             summary = summarise(per_seed)
             results["sides"][label] = {"per_seed": per_seed, "summary": summary, "command": results["command"]}
             print(f"{label}: {results['sides'][label]['summary']}")
-    write_results(args.out, results, markdown(results))
-    return 0
+    write_results(out, results, markdown(results))
+    return sides.exit_code()
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
     python benchmarks/free_kick_peers.py --quick      # minutes: plumbing-sized budgets
     python benchmarks/free_kick_peers.py              # 3 seeds x 5000 episodes per learner (hours)
+    python benchmarks/free_kick_peers.py --seconds 120   # each training run stops after 120 s at most
 
 Every learner trains from scratch for the same number of free-kick episodes with the same seeds, and
 every trained policy is validated the same way: 50 seeded episodes (seeds 1 000 000 + k) with
@@ -21,8 +22,9 @@ episodes during training for the learning curve. Wall time is the training time 
   vectorised env, so one SB3 policy acts for both). SuperSuit's vec env takes no ``seed=`` in SB3, so
   it is seeded through its ``reset``.
 
-A peer whose package is missing is reported as skipped. Results go to
-``benchmarks/results/free_kick_peers.{json,md}``.
+A peer whose package is missing, or that raises, is recorded as failed with the error's first line
+and the other learners still run (exit status 0 unless one of ours failed). Results go to
+``benchmarks/results/free_kick_peers.{json,md}`` (``--out``).
 """
 
 from __future__ import annotations
@@ -41,7 +43,17 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # for _results
 
-from _results import results_header, write_results
+from _cli import Deadline, add_common_arguments, out_path, pick, run_trainer
+from _results import (
+    INSTALL_BENCH,
+    INSTALL_RLLIB,
+    Failed,
+    Sides,
+    not_measured,
+    results_header,
+    seconds_note,
+    write_results,
+)
 
 import marl_envs  # noqa: F401  (registers FreeKickJAL-v0)
 from agents.config import load_run_config
@@ -68,7 +80,8 @@ def ours(approach: str, seed: int, args: argparse.Namespace, work: Path) -> dict
     config = load_run_config(ROOT / "configs" / "free_kick" / f"ddpg_{approach}.yaml", overrides=overrides)
     run_dir = work / f"ddpg_{approach}_seed{seed}"
     start = time.perf_counter()
-    result = Trainer(config, run_dir, progress=False).run()
+    trainer = Trainer(config, run_dir, progress=False)
+    result = run_trainer(trainer, args.seconds)  # to --episodes, or until --seconds pass
     wall = time.perf_counter() - start
     curve = [
         (row["episode"], row.get("outcome/goal", 0) / row["episodes"])
@@ -78,20 +91,22 @@ def ours(approach: str, seed: int, args: argparse.Namespace, work: Path) -> dict
     final = evaluate(policy_config(run_dir)[0], args.validation_episodes, VALIDATION_SEED)
     # JAL: both attackers receive the team reward, count it once; IL: the two individual returns add up.
     team_return = final["return/attacker_0/mean"] + (final["return/attacker_1/mean"] if approach == "il" else 0.0)
-    return _record(final.get("outcome/goal", 0) / final["episodes"], _outcomes(final), team_return, curve, wall)
+    goal_rate = final.get("outcome/goal", 0) / final["episodes"]
+    return _record(goal_rate, _outcomes(final), team_return, curve, wall, trainer.episode)
 
 
 def _outcomes(summary: dict) -> dict[str, int]:
     return {k.split("/", 1)[1]: int(v) for k, v in summary.items() if k.startswith("outcome/")}
 
 
-def _record(goal_rate: float, outcomes: dict, mean_return: float, curve: list, wall: float) -> dict:
+def _record(goal_rate: float, outcomes: dict, mean_return: float, curve: list, wall: float, episodes: int) -> dict:
     return {
         "goal_rate": float(goal_rate),
         "outcomes": outcomes,
         "mean_return": float(mean_return),
         "curve": curve,
         "train_wall_s": wall,
+        "train_episodes": int(episodes),  # the budget, or fewer where --seconds stopped the run
     }
 
 
@@ -123,14 +138,16 @@ def _sb3_model(algo: str, env: Any, seed: int | None, train_freq: tuple[int, str
     return cls("MlpPolicy", env, **kwargs)
 
 
-def _episode_counter(max_episodes: int, every: int, validate):
-    """An SB3 callback: counts finished episodes over all env rows, validates, stops at the budget."""
+def _episode_counter(max_episodes: int, every: int, validate, seconds: float | None = None):
+    """An SB3 callback: counts finished episodes over all env rows, validates, stops at the budget (or
+    at the first finished episode after ``seconds``)."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     class EpisodeBudget(BaseCallback):
         def __init__(self) -> None:
             super().__init__()
             self.episodes, self.curve = 0, []
+            self.deadline = Deadline(seconds)
 
         def _on_step(self) -> bool:
             done = int(np.sum(self.locals["dones"]))
@@ -138,7 +155,7 @@ def _episode_counter(max_episodes: int, every: int, validate):
                 self.episodes += 1
                 if every and self.episodes % every == 0:
                     self.curve.append((self.episodes, validate(self.model)[0]))
-            return self.episodes < max_episodes
+            return self.episodes < max_episodes and not (done and self.deadline.passed())
 
     return EpisodeBudget()
 
@@ -192,12 +209,14 @@ def sb3_jal(algo: str, seed: int, args: argparse.Namespace, work: Path) -> dict:
     env = Monitor(gym.make("marl_envs/FreeKickJAL-v0"))
     env.reset(seed=seed)
     model = _sb3_model(algo, env, seed)
-    counter = _episode_counter(args.episodes, args.validate_every, lambda m: validate_jal(m, args.validation_episodes))
+    counter = _episode_counter(
+        args.episodes, args.validate_every, lambda m: validate_jal(m, args.validation_episodes), args.seconds
+    )
     start = time.perf_counter()
     model.learn(total_timesteps=10**9, callback=counter)
     wall = time.perf_counter() - start
     goal_rate, outcomes, mean_return = validate_jal(model, args.validation_episodes)
-    return _record(goal_rate, outcomes, mean_return, counter.curve, wall)
+    return _record(goal_rate, outcomes, mean_return, counter.curve, wall, counter.episodes)
 
 
 def sb3_il(algo: str, seed: int, args: argparse.Namespace, work: Path) -> dict:
@@ -219,14 +238,14 @@ def sb3_il(algo: str, seed: int, args: argparse.Namespace, work: Path) -> dict:
     model.action_space.seed(seed)
     # Each free-kick episode ends both attackers' rows at once: two row-dones make one episode.
     counter = _episode_counter(
-        2 * args.episodes, 2 * args.validate_every, lambda m: validate_il(m, args.validation_episodes)
+        2 * args.episodes, 2 * args.validate_every, lambda m: validate_il(m, args.validation_episodes), args.seconds
     )
     start = time.perf_counter()
     model.learn(total_timesteps=10**9, callback=counter)
     wall = time.perf_counter() - start
     goal_rate, outcomes, mean_return = validate_il(model, args.validation_episodes)
     curve = [(episodes // 2, rate) for episodes, rate in counter.curve]
-    return _record(goal_rate, outcomes, mean_return, curve, wall)
+    return _record(goal_rate, outcomes, mean_return, curve, wall, counter.episodes // 2)
 
 
 # -- RLlib --------------------------------------------------------------------------------------------
@@ -273,8 +292,9 @@ def rllib_il(algo: str, seed: int, args: argparse.Namespace, work: Path) -> dict
         trainer = config.build_algo()
         curve, episodes, next_validation = [], 0, args.validate_every
         start = time.perf_counter()
+        deadline = Deadline(args.seconds)
         validating = 0.0
-        while episodes < args.episodes:
+        while episodes < args.episodes and not deadline.passed():
             episodes = int(trainer.train()["env_runners"].get("num_episodes_lifetime", 0))
             if args.validate_every and episodes >= next_validation:
                 t0 = time.perf_counter()
@@ -286,7 +306,7 @@ def rllib_il(algo: str, seed: int, args: argparse.Namespace, work: Path) -> dict
         trainer.stop()
     finally:
         ray.shutdown()
-    return _record(goal_rate, outcomes, mean_return, curve, wall)
+    return _record(goal_rate, outcomes, mean_return, curve, wall, episodes)
 
 
 def validate_rllib(module: Any, episodes: int) -> tuple[float, dict[str, int], float]:
@@ -369,9 +389,8 @@ def learner_table(title: str, learners: dict[str, dict]) -> list[str]:
         "|---|---|---|---|---|---|",
     ]
     for label, data in learners.items():
-        if "summary" not in data:  # skipped (not installed) or failed, with the reason
-            reason = next((f"{k}: {v}" for k, v in data.items() if k in ("skipped", "failed")), "no result")
-            lines.append(f"| {label} | {reason} | | | | |")
+        if "summary" not in data:  # failed (or "skipped" in older results), with the reason
+            lines.append(f"| {label} | {not_measured(data) or 'no result'} | | | | |")
             continue
         s = data["summary"]
         per_seed = ", ".join(f"{r['goal_rate']:.2f}" for r in data["per_seed"])
@@ -392,6 +411,7 @@ def markdown(results: dict) -> str:
         f"Free-kick, {results['episodes']} training episodes per run, seeds {results['seeds']}; validation goal rate "
         f"over {results['validation_episodes']} seeded episodes with exploration off, mean ± std over seeds.",
         "",
+        *seconds_note(results.get("seconds")),
     ]
     for view, title in (
         ("jal", "Joint-action view (FreeKickJAL-v0, team reward)"),
@@ -402,42 +422,76 @@ def markdown(results: dict) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The script's options (``marl bench free-kick --help``)."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--quick", action="store_true", help="1 seed, 300 episodes, 20 validation episodes")
-    parser.add_argument("--seeds", type=int, nargs="+")
+    parser.add_argument("--seeds", type=int, nargs="+", help="default 0 1 2 (--quick: 0)")
     parser.add_argument("--episodes", type=int, help="training episodes per run (default 5000)")
     parser.add_argument("--validate-every", type=int, help="episodes between validations (default 1000)")
     parser.add_argument("--validation-episodes", type=int, help="default 50")
     parser.add_argument("--views", nargs="+", choices=["jal", "il"], default=["jal", "il"])
     parser.add_argument("--only", nargs="+", help="learner keys, e.g. ddpg_jal sb3_ddpg (default: all)")
-    parser.add_argument("--out", type=Path)
+    add_common_arguments(
+        parser,
+        "free_kick_peers",
+        quick="1 seed, 300 episodes, a validation every 100, 20 validation episodes",
+        seconds="caps each training run: it stops after --episodes episodes or S seconds, whichever comes first "
+        "(ours reads the clock every 50 episodes, SB3 at each finished episode, RLlib after each training "
+        "iteration), and the record has the episodes trained; the final validation keeps its budget",
+    )
+    return parser
+
+
+# Which of the learner keys are ours (their failure is ours: exit 1) and how to get the peers.
+OURS = ("ddpg_jal", "ddpg_il")
+
+
+def install_hint(key: str) -> str:
+    return INSTALL_RLLIB if key.startswith("rllib_") else INSTALL_BENCH
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
     args = parser.parse_args(argv)
-    args.seeds = args.seeds or ([0] if args.quick else [0, 1, 2])
-    args.episodes = args.episodes or (300 if args.quick else 5000)
-    args.validate_every = args.validate_every if args.validate_every is not None else (100 if args.quick else 1000)
-    args.validation_episodes = args.validation_episodes or (20 if args.quick else 50)
-    out = args.out or RESULTS / ("free_kick_peers_quick" if args.quick else "free_kick_peers")
+    args.seeds = pick(args.seeds, args.quick, [0], [0, 1, 2])
+    args.episodes = pick(args.episodes, args.quick, 300, 5000)
+    args.validate_every = pick(args.validate_every, args.quick, 100, 1000)
+    args.validation_episodes = pick(args.validation_episodes, args.quick, 20, 50)
+    for flag, value in (("--episodes", args.episodes), ("--validation-episodes", args.validation_episodes)):
+        if value < 1:
+            parser.error(f"{flag} must be at least 1, got {value}")
+    if args.validate_every < 0:
+        parser.error(f"--validate-every must be 0 (none) or more, got {args.validate_every}")
+    known = {key for view in learners().values() for key in view}
+    unknown = sorted(set(args.only or ()) - known)
+    if unknown:
+        parser.error(f"--only: unknown learner key(s) {unknown}; choose from {sorted(known)}")
+    out = out_path(args)
     results: dict[str, Any] = {
         **results_header("benchmarks/free_kick_peers.py", argv, args.seeds, args.episodes, args.validation_episodes),
+        "seconds": args.seconds,
         "views": {},
     }
+    sides = Sides()
     with tempfile.TemporaryDirectory(prefix="free_kick_peers_") as tmp:
         for view in args.views:
             results["views"][view] = {}
             for key, (label, fn) in learners()[view].items():
                 if args.only and key not in args.only:
                     continue
-                try:
-                    per_seed = [fn(seed, args, Path(tmp)) for seed in args.seeds]
-                except ImportError as err:
-                    results["views"][view][label] = {"skipped": f"not installed ({err.name})"}
-                    print(f"{label}: skipped ({err})", flush=True)
+                per_seed = sides.run(
+                    label,
+                    lambda fn=fn: [fn(seed, args, Path(tmp)) for seed in args.seeds],
+                    ours=key in OURS,
+                    install=install_hint(key),
+                )
+                if isinstance(per_seed, Failed):
+                    results["views"][view][label] = per_seed.record()
                     continue
                 results["views"][view][label] = {"per_seed": per_seed, "summary": summarise(per_seed)}
                 print(f"{label}: {results['views'][view][label]['summary']}", flush=True)
     write_results(out, results, markdown(results))
-    return 0
+    return sides.exit_code()
 
 
 if __name__ == "__main__":
