@@ -271,6 +271,7 @@ def load(
     *,
     random: Sequence[str] = (),
     env: Any = None,
+    trust_config: bool = False,
 ) -> Policies:
     """The frozen policies of a run directory written by ``marl train``, one per env agent.
 
@@ -283,10 +284,16 @@ def load(
         env: the env the learners are built for (default: a new one from the run's config); only its
             spaces (and, for scripted learners, its geometry) are used, so any instance of the run's env
             will do.
+        trust_config: let the run's ``config.yaml`` name code to run (a ``module:callable`` ``env.id``),
+            as the CLI's ``--trust-config`` does. A run directory may come from anyone, so without it such
+            a run is refused unless this process already trusts that id (it trained the run from a config
+            it was given); registered env ids always load.
 
     Raises:
         FileNotFoundError: ``run_dir`` has no ``config.yaml``, or no such checkpoint.
         ValueError: a name in ``random`` is neither a learner nor an agent of the run.
+        agents.config.UntrustedConfigError: the run's config names a ``module:callable`` env and
+            ``trust_config`` is false (a ValueError too).
     """
     run_dir = Path(run_dir)
     if not (run_dir / "config.yaml").is_file():
@@ -295,7 +302,9 @@ def load(
         raise TypeError(f"checkpoint must be None, an episode number or a file path, got {checkpoint!r}")
     if isinstance(random, str):
         raise TypeError(f"random must be a list of learner or agent names, got the string {random!r}")
-    config, path = policy_config(run_dir, None if checkpoint is None else str(checkpoint), random=random)
+    config, path = policy_config(
+        run_dir, None if checkpoint is None else str(checkpoint), random=random, trust_config=trust_config
+    )
     return Policies(Runner(config, env=env, base_dir=run_dir), run_dir, path)
 
 

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 import agents
+import agents.config as config_module
 import agents.trainer as trainer_module
-from agents.config import load_run_config
+from agents.config import UntrustedConfigError, load_run_config
 from agents.evaluation import evaluate, policy_config
 from agents.load import AgentPolicy, FunctionPolicy, Policies
 from agents.trainer import Trainer
@@ -139,6 +140,28 @@ def test_bad_input_names_what_was_expected(tmp_path, circle_run):
         policies["keeper"]
     with pytest.raises(TypeError, match="observations must be a dict"):
         policies.act([1, 2])
+
+
+def test_a_run_naming_code_loads_only_with_trust_config(tmp_path, monkeypatch):
+    """As ``--trust-config`` on the CLI: a run directory's ``module:callable`` env id is code to run."""
+    monkeypatch.setattr(config_module, "_trusted_env_ids", set())  # a process that trusts no code id yet
+    code_id = "marl_envs.reach_circle.env:parallel_env"  # a real env, but reached as module:callable
+    data = {
+        "name": "code",
+        "env": {"id": code_id},
+        "learners": {
+            "attacker": {"type": "random", "agents": ["attacker"]},
+            "defender": {"type": "random", "agents": ["defender"]},
+        },
+        "train": {"episodes": 2, "progress": "off"},
+    }
+    run_dir = tmp_path / "code"
+    Trainer(load_run_config(data=data), run_dir).run()  # the config we name is trusted, in this process
+    monkeypatch.setattr(config_module, "_trusted_env_ids", set())  # later: another process loads the run
+    with pytest.raises(UntrustedConfigError, match=r"env\.id: 'marl_envs\.reach_circle\.env:parallel_env' is a module"):
+        agents.load(run_dir)
+    policies = agents.load(run_dir, trust_config=True)
+    assert policies.env_id == code_id and set(policies) == {"attacker", "defender"}
 
 
 def test_a_joint_learner_gives_each_member_its_slice(tmp_path, monkeypatch):
