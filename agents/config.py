@@ -28,6 +28,7 @@ from typing import Any, Literal
 
 import yaml
 
+from agents.loggers import logger_names
 from agents.registry import learner_module
 
 
@@ -73,6 +74,10 @@ class TrainConfig:
     # auto: a bar on a terminal, lines otherwise; YAML reads a bare off / on as false / true, so those work too.
     progress: bool | Literal["auto", "bar", "lines", "off"] = "auto"
     progress_interval: float = param(10.0, low=0.0)  # seconds between progress lines (not the bar)
+    # Dashboards that also get every metrics row (agents/loggers.py): tensorboard, wandb. A name, a comma
+    # list or a list (checked by agents.loggers.logger_names, whose errors list the choices), loaded as a
+    # list. The run directory's CSV / JSONL files are written regardless.
+    logger: Any = field(default_factory=list)
 
 
 @dataclass
@@ -339,6 +344,10 @@ def run_config_from_dict(raw: Mapping[str, Any], source: str) -> RunConfig:
     """A validated :class:`RunConfig` from plain data; ``source`` (the file) goes into every error."""
     config = from_dict(RunConfig, raw, source)
     check_run_name(config.name, f"{source}: name")
+    try:
+        config.train.logger = logger_names(config.train.logger, "train.logger")
+    except ValueError as err:
+        raise ConfigError(f"{source}: {err}") from None
     for i, episode in enumerate(config.checkpoint.keep_at):
         if episode < 1:
             raise ConfigError(f"{source}: checkpoint.keep_at[{i}]: expected a training episode >= 1, got {episode}")
@@ -404,8 +413,9 @@ def dump_yaml(config: Any) -> str:
     return yaml.safe_dump(to_dict(config), sort_keys=False)
 
 
-# Keys that change how a run is shown, not what it computes: a resumed or rerun run may differ in them.
-DISPLAY_KEYS = ("train.progress", "train.progress_interval")
+# Keys that change how a run is shown, not what it computes: a resumed or rerun run may differ in them
+# (a resume may add a logger: the metrics it logs are the same).
+DISPLAY_KEYS = ("train.progress", "train.progress_interval", "train.logger")
 
 
 def recorded_differences(run_dir: str | Path, config: Any) -> tuple[RunConfig, list[str]] | None:

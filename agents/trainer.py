@@ -59,6 +59,7 @@ from agents.config import (
     run_config_from_dict,
     to_dict,
 )
+from agents.loggers import open_loggers
 from agents.registry import learner_module
 
 CHECKPOINT_DIR = "checkpoints"
@@ -689,10 +690,12 @@ class Trainer:
         stream: TextIO | None = None,
         base_dir: str | Path | None = None,
         lock: ckpt.RunLock | None = None,
+        loggers: str | Sequence[str] | None = None,
         _resuming: bool = False,
     ) -> None:
         """``lock``: a held :class:`RunLock` of ``run_dir`` to write under (its owner releases it);
-        without one the trainer takes its own."""
+        without one the trainer takes its own. ``loggers``: instead of ``train.logger``, the dashboards
+        that also get every metrics row (:mod:`agents.loggers`; only with a run directory)."""
         self.config = config
         self.run_dir = Path(run_dir) if run_dir is not None else None
         self.base_dir = Path(base_dir) if base_dir is not None else None
@@ -714,6 +717,7 @@ class Trainer:
         self._progress_mode = _progress_mode(config.train.progress if progress is None else progress, self._stream)
         self._lock: ckpt.RunLock | None = None
         self._owns_lock = False
+        self._loggers = open_loggers(config.train.logger if loggers is None else loggers, self.run_dir, config)
         if self.run_dir is None:
             return
         self._take_lock(lock)
@@ -751,9 +755,13 @@ class Trainer:
         self._lock.acquire()
 
     def close(self) -> None:
-        """Release the run directory's lock (if this trainer took it); a later write takes it again."""
-        if self._owns_lock and self._lock is not None:
-            self._lock.release()
+        """Close the loggers and release the run directory's lock (if this trainer took it); a later write
+        takes it again."""
+        try:
+            self._loggers.close()
+        finally:
+            if self._owns_lock and self._lock is not None:
+                self._lock.release()
 
     # -- resume -------------------------------------------------------------------------------------
     @classmethod
@@ -766,6 +774,7 @@ class Trainer:
         stream: TextIO | None = None,
         lock: ckpt.RunLock | None = None,
         trust_config: bool = False,
+        loggers: str | Sequence[str] | None = None,
     ) -> Trainer:
         """The trainer of ``run_dir`` at its newest checkpoint (or at the start if it has none).
 
@@ -778,13 +787,14 @@ class Trainer:
         either failing is a ValueError naming the keys or the file. Then it removes the ``.NAME.tmp-PID``
         files of a write that was killed, cuts the metrics files back to the checkpoint, and with
         ``episodes`` writes the new budget into ``config.yaml`` (it may not be below the episodes done).
+        ``loggers`` replaces the run's ``train.logger`` for this process (``config.yaml`` keeps its own).
         """
         run_dir = Path(run_dir)
         config_path = run_dir / "config.yaml"
         if episodes is not None and (isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 0):
             raise ValueError(f"--episodes {episodes!r}: expected a total episode budget, an integer >= 0")
         config = load_run_dir_config(run_dir, trust_config=trust_config)
-        trainer = cls(config, run_dir, progress=progress, stream=stream, lock=lock, _resuming=True)
+        trainer = cls(config, run_dir, progress=progress, stream=stream, lock=lock, loggers=loggers, _resuming=True)
         try:
             newest = latest_checkpoint(run_dir)
             state = None if newest is None else trainer._checked_state(newest)
@@ -799,6 +809,7 @@ class Trainer:
                 trainer._truncate_metrics(dict.fromkeys(METRICS_FILES, 0))
             else:
                 trainer._restore(state, newest)
+            trainer._loggers.resumed(trainer.episode, trainer._csv_columns.get("evaluations.csv", ()))
             if episodes is not None and episodes != config.train.episodes:
                 config.train.episodes = episodes  # the run directory says what the run now is
                 ckpt.write_atomic(config_path, dump_yaml(config).encode())
@@ -958,6 +969,7 @@ class Trainer:
                 known.update(new)
         with open(path, "a", encoding="utf-8", newline="") as file:
             file.write(header + ",".join(_csv_value(row.get(k, "")) for k in columns) + "\n")
+        self._loggers.write(row)
 
     def save_checkpoint(self) -> Path:
         """Write ``checkpoints/ep_<episode>.ckpt`` atomically (and drop older ones unless ``keep: all``).
@@ -970,6 +982,7 @@ class Trainer:
         directory = self.run_dir / CHECKPOINT_DIR
         for name in METRICS_FILES:
             ckpt.fsync_file(self.run_dir / name)
+        self._loggers.flush()  # so the events up to the checkpoint survive a crash, as the rows do
         state = {
             "kind": "marl-trainer",
             "episode": self.episode,

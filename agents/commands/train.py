@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from agents.config import load_run_config
+from agents.loggers import LOGGERS, logger_names
 from agents.trainer import Trainer
 
 
@@ -42,6 +43,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "it such a run is refused, since a run directory may come from anyone (registered env ids need no flag)",
     )
     parser.add_argument("--progress", choices=("auto", "bar", "lines", "off"), help="progress display")
+    parser.add_argument(
+        "--logger",
+        dest="loggers",
+        action="append",
+        metavar="NAME",
+        help=f"also log every metrics row to {' / '.join(LOGGERS)} (repeatable, or a comma list; 'none' for "
+        "none), instead of the config's train.logger: TensorBoard under RUN_DIR/tensorboard/, W&B offline "
+        "under RUN_DIR/wandb/; each needs its extra (pip install -e '.[tensorboard]')",
+    )
     parser.add_argument("--no-plot", action="store_true", help="do not write plots/ at the end")
     parser.set_defaults(func=run)
 
@@ -53,7 +63,11 @@ def run(args: argparse.Namespace) -> int:
         if args.episodes is not None and args.episodes < 0:
             raise ValueError(f"--episodes {args.episodes}: expected a total episode budget >= 0")
         trainer = Trainer.resume(
-            args.resume, episodes=args.episodes, progress=args.progress, trust_config=args.trust_config
+            args.resume,
+            episodes=args.episodes,
+            progress=args.progress,
+            trust_config=args.trust_config,
+            loggers=None if args.loggers is None else logger_names(args.loggers),
         )
         print(f"resuming {args.resume} at episode {trainer.episode} of {trainer.config.train.episodes}")
     else:
@@ -64,6 +78,8 @@ def run(args: argparse.Namespace) -> int:
         config = load_run_config(args.config, args.overrides)  # the user named it: it may name code
         if args.progress:
             config.train.progress = args.progress
+        if args.loggers is not None:  # recorded in config.yaml, as --progress is
+            config.train.logger = logger_names(args.loggers)
         out = Path(args.out) if args.out else _free_run_dir(Path("runs") / config.name)
         check_out_dir(out)
         base = Path(args.config).resolve().parent if args.config else None
