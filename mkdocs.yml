@@ -55,6 +55,7 @@ nav:
       - Scripted players: agents/scripted.md
       - Loading trained policies: agents/loading.md
   - Training: training.md
+  - Logging: logging.md
   - Sweeps: sweeps.md
   - Results:
       - GraWoLF on the circle task: results/grawolf.md
