@@ -177,6 +177,7 @@ def test_tensorboard_logging_needs_no_torch(tmp_path):
     result = subprocess.run([sys.executable, "-c", script, str(run_dir)], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr[-2000:]
     assert list((run_dir / "tensorboard").glob("events.out.tfevents.*"))
+    assert read_yaml(run_dir / "config.yaml")["train"]["logger"] == ["tensorboard"]  # the flag is recorded
 
 
 # -- the scalars of a row -----------------------------------------------------------------------------
