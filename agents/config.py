@@ -510,12 +510,33 @@ def from_dict(cls: type, data: Any, source: str, where: str = "") -> Any:
                 raise ConfigError(f"{source}: {key}: required key is missing")
             continue
         value = _convert(hints[name], data[name], source, key)
-        low, high = spec.metadata.get("low"), spec.metadata.get("high")
-        if (low is not None and value < low) or (high is not None and value > high):
-            bounds = f">= {low}" if high is None else f"<= {high}" if low is None else f"in [{low}, {high}]"
-            raise ConfigError(f"{source}: {key}: expected a value {bounds}, got {data[name]!r}")
+        _check_range(spec, value, data[name], source, key)
         kwargs[name] = value
     return cls(**kwargs)
+
+
+def check_params(config: Any) -> None:
+    """Check a config dataclass as strictly as :func:`from_dict` does, however it was built.
+
+    A learner config loaded from YAML is checked key by key on load; one built in Python
+    (``ddpg.Config(gamma=2.0)``) or changed afterwards is not. Learners call this when they are built,
+    so every field is checked against its type hint and its ``param(low=, high=)`` range in both cases.
+    A ConfigError (a ValueError) names the class, the key and the value.
+    """
+    cls = type(config)
+    source = f"{cls.__module__}.{cls.__qualname__}"
+    hints = typing.get_type_hints(cls)
+    for spec in dataclasses.fields(config):
+        value = getattr(config, spec.name)
+        _convert(hints[spec.name], value, source, spec.name)
+        _check_range(spec, value, value, source, spec.name)
+
+
+def _check_range(spec: dataclasses.Field, value: Any, given: Any, source: str, key: str) -> None:
+    low, high = spec.metadata.get("low"), spec.metadata.get("high")
+    if (low is not None and value < low) or (high is not None and value > high):
+        bounds = f">= {low}" if high is None else f"<= {high}" if low is None else f"in [{low}, {high}]"
+        raise ConfigError(f"{source}: {key}: expected a value {bounds}, got {given!r}")
 
 
 def _convert(hint: Any, value: Any, source: str, key: str) -> Any:

@@ -51,7 +51,7 @@ import numpy as np
 from gymnasium import spaces
 
 from agents.base import Learner, LearnerSpec, Stats, Transition, generator_state, restore_generator
-from agents.config import param
+from agents.config import check_params, param
 from agents.tile_coding import OneHot, TileCoder
 
 THETA, AVG, COUNT, W = 0, 1, 2, 3  # table columns; then E_j, F_j for each agent j
@@ -79,6 +79,8 @@ class Config:
     decision_rule: bool = True  # keep the action while the observation's tiles stay the same
 
     def validate(self) -> None:
+        """Every field's type and range (:func:`agents.config.check_params`), then the cross-field rules."""
+        check_params(self)
         if self.tile_widths is not None and any(w <= 0 for w in self.tile_widths):
             raise ValueError(f"tile_widths must all be positive, got {self.tile_widths}")
         if self.variant == "wolf" and self.delta_win > self.delta_lose:

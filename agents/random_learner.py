@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from agents.base import Learner, LearnerSpec, Stats, Transition, generator_state, restore_generator
-from agents.config import param
+from agents.config import check_params, param
 
 
 @dataclass
@@ -29,6 +29,7 @@ class RandomLearner(Learner):
     """
 
     def __init__(self, spec: LearnerSpec, config: Config | None = None) -> None:
+        check_params(config or Config())
         space = spec.action_space
         if isinstance(space, spaces.Box) and not space.is_bounded():
             raise ValueError(f"learner {spec.name!r}: random actions need a bounded Box, got {space}")

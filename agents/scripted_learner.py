@@ -26,7 +26,7 @@ import numpy as np
 from gymnasium import spaces
 
 from agents.base import Learner, LearnerSpec, Stats, Transition, generator_state, restore_generator
-from agents.config import param
+from agents.config import check_params, param
 
 
 @dataclass
@@ -58,6 +58,7 @@ class ScriptedLearner(Learner):
 
     def __init__(self, spec: LearnerSpec, config: Config | None = None) -> None:
         config = config or Config()
+        check_params(config)
         if spec.env is None:
             raise ValueError(f"learner {spec.name!r} (type 'scripted') needs the env it plays in")
         module = scripted_module(spec.env)

@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -156,3 +157,33 @@ def test_yaml_aliases_become_independent_copies(tmp_path):
     assert raw["a"] is raw["c"]  # what PyYAML does: one object for the anchor and its alias
     changed = apply_overrides(raw, ["a.b=[3]"])
     assert changed == {"a": {"b": [3]}, "c": {"b": [1, 2]}}
+
+
+@pytest.mark.parametrize(
+    ("module", "fields", "message"),
+    [
+        ("agents.grawolf", {"lam": 1.5}, r"agents\.grawolf\.Config: lam: expected a value in \[0\.0, 1\.0\], got 1\.5"),
+        ("agents.grawolf", {"num_tilings": 2.5}, r"agents\.grawolf\.Config: num_tilings: expected an integer"),
+        ("agents.grawolf", {"variant": "quick"}, r"variant: expected one of \['wolf', 'slow', 'fast'\]"),
+        ("agents.random_learner", {"gamma": -0.1}, r"random_learner\.Config: gamma: expected a value in"),
+        ("agents.scripted_learner", {"gamma": 2}, r"scripted_learner\.Config: gamma: expected a value in"),
+    ],
+)
+def test_learner_configs_built_in_python_are_checked_like_yaml_ones(module, fields, message):
+    # A config made in Python skips the YAML loader's checks; building the learner makes up for it.
+    import importlib
+
+    from agents.base import LearnerSpec
+    from agents.config import check_params
+    from marl_envs import reach_circle_v0
+
+    config = importlib.import_module(module).Config(**fields)
+    with pytest.raises(ValueError, match=message):
+        check_params(config)
+    env = reach_circle_v0.parallel_env()
+    spec = LearnerSpec(
+        "attacker", ("attacker",), env.observation_space("attacker"), env.action_space("attacker"),
+        np.random.SeedSequence(0), (), env,
+    )  # fmt: skip
+    with pytest.raises(ValueError, match=message):
+        importlib.import_module(module).build(spec, config)

@@ -103,5 +103,6 @@ def test_the_default_is_the_exact_chain_rule_and_the_same_updates():
 def test_an_unknown_actor_gradient_is_refused_naming_the_key():
     with pytest.raises(ConfigError, match=r"learners\.ddpg\.config\.actor_gradient"):
         load_run_config(data=mpe_config(actor_gradient="straight"))
-    with pytest.raises(ValueError, match=r"actor_gradient must be one of"):
+    expected = r"Config: actor_gradient: expected one of \['logistic', 'inverting'\], got 'straight'"
+    with pytest.raises(ValueError, match=expected):
         Config(actor_gradient="straight").validate()

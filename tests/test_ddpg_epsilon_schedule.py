@@ -45,5 +45,5 @@ def test_without_a_schedule_epsilon_is_constant_and_acting_draws_as_before():
 def test_the_schedule_keys_are_checked():
     with pytest.raises(ConfigError, match=r"learners\.ddpg\.config\.epsilon_final"):
         load_run_config(data=mpe_config(epsilon_final=1.5))
-    with pytest.raises(ValueError, match=r"epsilon_decay_transitions must be an int >= 0"):
+    with pytest.raises(ValueError, match=r"Config: epsilon_decay_transitions: expected a value >= 0, got -1"):
         Config(epsilon_decay_transitions=-1).validate()

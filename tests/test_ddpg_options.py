@@ -411,9 +411,9 @@ def test_bad_option_combinations_are_refused_on_load_naming_the_key(options, mes
 
 
 def test_direct_construction_is_checked_too():
-    with pytest.raises(ValueError, match=r"policy_delay must be an int >= 1"):
+    with pytest.raises(ValueError, match=r"Config: policy_delay: expected a value >= 1, got 0"):
         Config(policy_delay=0).validate()
-    with pytest.raises(ValueError, match=r"priority_alpha must be in \[0, 1\]"):
+    with pytest.raises(ValueError, match=r"Config: priority_alpha: expected a value in \[0.0, 1.0\], got 2.0"):
         Config(priority_alpha=2.0).validate()
     with pytest.raises(ValueError, match=r"learner 'ddpg': n_step \(4\) must not exceed buffer_size \(2\)"):
         build(spec(), small(n_step=4, buffer_size=2))

@@ -23,7 +23,6 @@ replay (:mod:`agents.ddpg.prioritized`) and updates in proportion to the transit
 from __future__ import annotations
 
 import copy
-import math
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -34,7 +33,7 @@ import torch
 from gymnasium import spaces
 
 from agents.base import Learner, LearnerSpec, Stats, Transition, generator_state, restore_generator
-from agents.config import param
+from agents.config import check_params, param
 from agents.ddpg.actions import BoxScaling, make_exploration
 from agents.ddpg.networks import MLP
 from agents.ddpg.nstep import NStepWindows
@@ -86,44 +85,16 @@ class Config:
     actor_gradient: Literal["logistic", "inverting"] = "logistic"
 
     def validate(self) -> None:
-        """Cross-field and direct-construction checks (the run config checks types and ranges first)."""
+        """Every field's type and range (:func:`agents.config.check_params`), then what one field alone
+        cannot say: positive hidden sizes and the combinations that make no sense."""
         self.hidden_sizes = tuple(self.hidden_sizes)
         if not self.hidden_sizes or any(
             isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in self.hidden_sizes
         ):
             raise ValueError(f"hidden_sizes must be a non-empty list of positive ints, got {list(self.hidden_sizes)}")
-        ranges = {
-            "gamma": (0.0, 1.0), "tau": (0.0, 1.0), "epsilon": (0.0, 1.0), "actor_lr": (0.0, None),
-            "critic_lr": (0.0, None), "macro_noise": (0.0, None), "gaussian_sigma": (0.0, None),
-            "target_noise": (0.0, None), "target_noise_clip": (0.0, None), "priority_alpha": (0.0, 1.0),
-            "epsilon_final": (0.0, 1.0),
-            "priority_beta": (0.0, 1.0), "priority_eps": (0.0, None), "updates_per_transition": (0.0, None),
-        }  # fmt: skip
-        for name, (low, high) in ranges.items():
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-                raise TypeError(f"{name} must be a finite number, got {value!r}")
-            if value < low or (high is not None and value > high):
-                top = "inf" if high is None else f"{high:g}"
-                raise ValueError(f"{name} must be in [{low:g}, {top}], got {value!r}")
+        check_params(self)  # every field's type and param(low=, high=) range, as a YAML config gets on load
         if self.tau == 0.0:
             raise ValueError("tau must be positive (tau = 0 never moves the target networks)")
-        minimums = {
-            "buffer_size": 1, "batch_size": 1, "learning_starts": 0, "updates_per_episode": 0,
-            "updates_per_step": 0, "macro_selectors": 2, "torch_threads": 0, "n_step": 1, "policy_delay": 1,
-            "priority_beta_updates": 0, "epsilon_decay_transitions": 0,
-        }  # fmt: skip
-        for name, minimum in minimums.items():
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-                raise ValueError(f"{name} must be an int >= {minimum}, got {value!r}")
-        for name in ("time_unit", "exploration", "update_impl", "actor_gradient"):
-            choices = typing.get_args(typing.get_type_hints(Config)[name])
-            if getattr(self, name) not in choices:
-                raise ValueError(f"{name} must be one of {list(choices)}, got {getattr(self, name)!r}")
-        for name in ("twin_critics", "prioritized"):
-            if not isinstance(getattr(self, name), bool):
-                raise TypeError(f"{name} must be true or false, got {getattr(self, name)!r}")
         # Combinations that cannot do what they say (each error names the key to change).
         if self.learning_starts > self.buffer_size:
             raise ValueError(
