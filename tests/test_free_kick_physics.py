@@ -107,6 +107,8 @@ _DIGEST = textwrap.dedent(
     import hashlib, numpy as np
     from marl_envs import free_kick_v0, reach_circle_v0
     from marl_envs.core import pymunk_fast
+    from test_env_copies import sampled_actions  # the tests' one random-action helper
+
     digest = hashlib.sha256()
     for make in (free_kick_v0.parallel_env, reach_circle_v0.parallel_env):
         env = make()
@@ -114,13 +116,7 @@ _DIGEST = textwrap.dedent(
             obs, _ = env.reset(seed=episode)
             rng = np.random.default_rng(episode)
             while env.agents:
-                actions = {}
-                for agent in env.agents:
-                    space = env.action_space(agent)
-                    if hasattr(space, "n"):
-                        actions[agent] = int(rng.integers(space.n))
-                    else:
-                        actions[agent] = rng.uniform(space.low, space.high).astype(np.float32)
+                actions = sampled_actions(env, rng)
                 obs, rewards, *_ = env.step(actions)
                 step = (sorted((a, o.tobytes()) for a, o in obs.items()), sorted(rewards.items()))
                 digest.update(repr(step).encode())
@@ -132,7 +128,7 @@ _DIGEST = textwrap.dedent(
 def test_pymunk_public_api_fallback_plays_the_same_episodes():
     runs = {}
     for fallback in ("0", "1"):
-        env = {**os.environ, "MARL_ENVS_PYMUNK_FALLBACK": fallback, "PYTHONPATH": str(ROOT)}
+        env = {**os.environ, "MARL_ENVS_PYMUNK_FALLBACK": fallback, "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "tests")])}
         result = subprocess.run(
             [sys.executable, "-c", _DIGEST], capture_output=True, text=True, env=env, cwd=ROOT, timeout=300
         )
