@@ -13,6 +13,8 @@ import importlib.util
 import sys
 from pathlib import Path
 
+from agents.commands import quick, quick_note
+
 # name -> (script, what it measures)
 BENCHMARKS = {
     "env-speed": ("env_speed.py", "env steps (or game seconds) per second against MPE and VMAS"),
@@ -20,6 +22,16 @@ BENCHMARKS = {
     "circle": ("circle_peers.py", "GraWoLF self-play against RLlib PPO self-play on reach_circle_v0"),
     "free-kick": ("free_kick_peers.py", "DDPG-JAL/IL against SB3 (and RLlib) on the free-kick"),
     "matchups": ("circle_matchups.py", "fixed-policy sanity matchups of reach_circle_v0"),
+}
+
+# MARL_DOCS_QUICK (see agents.commands): arguments appended after the user's (argparse keeps the last
+# value), so a benchmark runs its whole code path on a smoke-test budget. Those with a --quick flag get
+# it too: it sends their results to results/*_quick rather than over the measured figures.
+QUICK_ARGS = {
+    "env-speed": "--seconds 0.2 --rounds 1",
+    "learner-speed": "--episodes 20 --rounds 1",
+    "circle": "--quick --seeds 0 --episodes 20 --eval-episodes 20 --challenge-episodes 20",
+    "free-kick": "--quick --seeds 0 --episodes 20 --validate-every 10 --validation-episodes 2",
 }
 
 
@@ -50,14 +62,18 @@ def run(args: argparse.Namespace) -> int:
             f"{script} not found: the benchmarks are scripts of the source checkout; "
             "clone the repository and install it with `pip install -e .[bench]`"
         )
+    script_args = list(args.args)
+    if quick() and args.name in QUICK_ARGS:
+        quick_note(f"{args.name}: appending {QUICK_ARGS[args.name]}")
+        script_args += QUICK_ARGS[args.name].split()
     sys.path.insert(0, str(script.parent))  # the scripts import their private helpers (_*.py) by name
     spec = importlib.util.spec_from_file_location(f"marl_bench_{script.stem}", script)
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module  # dataclasses (and pickling) look the module up by name
     spec.loader.exec_module(module)
     argv = sys.argv
-    sys.argv = [str(script), *args.args]  # scripts that record their command line read sys.argv
+    sys.argv = [str(script), *script_args]  # scripts that record their command line read sys.argv
     try:
-        return int(module.main(args.args) or 0)
+        return int(module.main(script_args) or 0)
     finally:
         sys.argv = argv

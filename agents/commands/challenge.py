@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 from agents.checkpoint import RunLock, write_atomic
+from agents.commands import quick_cap
 from agents.commands.evaluate import format_summary, parse_scripted
 from agents.commands.train import check_out_dir
 from agents.evaluation import challenge, policy_config
@@ -52,6 +53,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # MARL_DOCS_QUICK (agents/commands/__init__.py): smoke-test budgets.
+    args.episodes = quick_cap(args.episodes, "--episodes")
+    args.eval_episodes = quick_cap(args.eval_episodes, "--eval-episodes")
     config, path = policy_config(
         args.run_dir,
         args.checkpoint,

@@ -6,6 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
+from agents.commands import quick_cap
 from agents.evaluation import evaluate, policy_config
 
 
@@ -66,7 +67,8 @@ def run(args: argparse.Namespace) -> int:
     config, path = policy_config(
         args.run_dir, args.checkpoint, random=args.random, scripted=scripted, trust_config=args.trust_config
     )
-    summary = evaluate(config, args.episodes, args.seed)
+    episodes = quick_cap(args.episodes, "--episodes")  # MARL_DOCS_QUICK: see agents/commands/__init__.py
+    summary = evaluate(config, episodes, args.seed)
     summary["checkpoint"] = str(path)
     summary["random"] = list(args.random)
     summary["scripted"] = scripted

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import importlib
 
+from agents.commands import QUICK_EPISODES, QUICK_SEEDS, quick, quick_cap, quick_note
+
 # Experiment name -> module with add_arguments(parser) and run_from_args(args).
 EXPERIMENTS = {
     "grawolf": (
@@ -34,4 +36,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
         importlib.import_module(module_name).add_arguments(sub)
-        sub.set_defaults(func=lambda args, m=module_name: importlib.import_module(m).run_from_args(args))
+        sub.set_defaults(func=lambda args, m=module_name: importlib.import_module(m).run_from_args(quick_budget(args)))
+
+
+def quick_budget(args: argparse.Namespace) -> argparse.Namespace:
+    """``args`` with the protocol's budget cut to a smoke test under ``MARL_DOCS_QUICK`` (see
+    :mod:`agents.commands`): at most 2 seeds and 20 episodes per run, evaluation and challenger."""
+    if not quick():
+        return args
+    if args.experiment == "grawolf":
+        args.seeds = quick_cap(args.seeds, "--seeds", QUICK_SEEDS)
+        for name in ("episodes", "challenger_episodes", "eval_episodes"):
+            setattr(args, name, quick_cap(getattr(args, name), f"--{name.replace('_', '-')}"))
+    elif args.experiment == "ddpg":
+        # The budget lives in the reproduce config; --set values given later win, and --full would add its
+        # own after them, so it is dropped.
+        seeds = list(range(QUICK_SEEDS))
+        quick_note(f"--set episodes={QUICK_EPISODES} --set seeds={seeds}" + (" (--full dropped)" if args.full else ""))
+        args.overrides = [*args.overrides, f"episodes={QUICK_EPISODES}", f"seeds={seeds}"]
+        args.full = False
+    return args

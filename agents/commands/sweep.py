@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from agents.commands import QUICK_SEEDS, quick, quick_cap, quick_note
 from agents.commands.train import check_out_dir
 from agents.sweep import BACKENDS, parse_grid, parse_seeds, run_sweep
 
@@ -50,6 +51,12 @@ def run(args: argparse.Namespace) -> int:
 
     seeds = parse_seeds(args.seeds)
     grid = parse_grid(args.grid)
+    if quick():  # MARL_DOCS_QUICK (agents/commands/__init__.py): fewer seeds, smoke-test runs
+        if len(seeds) > QUICK_SEEDS:
+            quick_note(f"seeds {args.seeds} -> {seeds[:QUICK_SEEDS]}")
+            seeds = seeds[:QUICK_SEEDS]
+        episodes = load_run_config(args.config, args.overrides).train.episodes
+        args.overrides = [*args.overrides, f"train.episodes={quick_cap(episodes, 'train.episodes')}"]
     out = Path(args.out) if args.out else Path("runs") / f"sweep_{load_run_config(args.config, args.overrides).name}"
     check_out_dir(out)
     try:

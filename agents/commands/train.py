@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from agents.commands import quick_cap
 from agents.config import load_run_config
 from agents.trainer import Trainer
 
@@ -52,9 +53,8 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError("--resume takes the run's own config.yaml: drop CONFIG, --set and --out")
         if args.episodes is not None and args.episodes < 0:
             raise ValueError(f"--episodes {args.episodes}: expected a total episode budget >= 0")
-        trainer = Trainer.resume(
-            args.resume, episodes=args.episodes, progress=args.progress, trust_config=args.trust_config
-        )
+        episodes = quick_cap(args.episodes, "--episodes")  # MARL_DOCS_QUICK: see agents/commands/__init__.py
+        trainer = Trainer.resume(args.resume, episodes=episodes, progress=args.progress, trust_config=args.trust_config)
         print(f"resuming {args.resume} at episode {trainer.episode} of {trainer.config.train.episodes}")
     else:
         if args.episodes is not None:
@@ -64,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
         config = load_run_config(args.config, args.overrides)  # the user named it: it may name code
         if args.progress:
             config.train.progress = args.progress
+        config.train.episodes = quick_cap(config.train.episodes, "train.episodes")  # MARL_DOCS_QUICK
         out = Path(args.out) if args.out else _free_run_dir(Path("runs") / config.name)
         check_out_dir(out)
         base = Path(args.config).resolve().parent if args.config else None
