@@ -17,7 +17,7 @@ import sys
 
 QUICK_ENV = "MARL_DOCS_QUICK"
 QUICK_EPISODES = 20  # the most training or evaluation episodes any budget keeps under MARL_DOCS_QUICK
-QUICK_SEEDS = 2  # the most seeds a sweep or a reproduction keeps (two, so that spreads over seeds exist)
+QUICK_SEEDS = 1  # the most seeds a sweep or a reproduction keeps
 
 
 def quick() -> bool:

@@ -41,7 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def quick_budget(args: argparse.Namespace) -> argparse.Namespace:
     """``args`` with the protocol's budget cut to a smoke test under ``MARL_DOCS_QUICK`` (see
-    :mod:`agents.commands`): at most 2 seeds and 20 episodes per run, evaluation and challenger."""
+    :mod:`agents.commands`): one seed and at most 20 episodes per run, evaluation and challenger."""
     if not quick():
         return args
     if args.experiment == "grawolf":
