@@ -223,7 +223,7 @@ class PageRun:
             if earlier.index not in self.results:
                 self.results[earlier.index] = self._attempt(earlier)
             if self.results[earlier.index] is not None:
-                pytest.fail(f"{snippet.id} depends on {earlier.id} (line {earlier.line}), which failed", False)
+                pytest.fail(f"{snippet.id} depends on {earlier.id} (line {earlier.line}), which failed", pytrace=False)
         self.results[snippet.index] = failure = self._attempt(snippet)
         if failure is not None:
             pytest.fail(failure, pytrace=False)
@@ -236,11 +236,10 @@ class PageRun:
         return self._shell(snippet)
 
     def _python(self, snippet: Snippet) -> str | None:
-        code = compile(snippet.code, f"{snippet.page}:{snippet.index} (line {snippet.line})", "exec")
         with contextlib.chdir(self.workdir), _environment(_snippet_env(self.scratch)):
             try:
-                exec(code, self.namespace)
-            except BaseException:
+                exec(compile(snippet.code, f"{snippet.id} (line {snippet.line})", "exec"), self.namespace)
+            except (Exception, SystemExit):  # not KeyboardInterrupt: Ctrl-C still stops the test run
                 return f"{snippet.id} (line {snippet.line}) raised:\n{traceback.format_exc(limit=-6)}"
         return None
 
