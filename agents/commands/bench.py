@@ -15,6 +15,8 @@ import sys
 from pathlib import Path
 from types import ModuleType
 
+from agents.commands import quick, quick_note
+
 # name -> (script, what it measures)
 BENCHMARKS = {
     "env-speed": ("env_speed.py", "env steps (or game seconds) per second against MPE and VMAS"),
@@ -41,6 +43,19 @@ COMMON = """Every benchmark takes the same three options:
 A peer library that is missing or raises is recorded as failed, with its error's first line, in
 the json and md results, and the other sides still run; the exit status is 1 only when one of our
 own sides failed. `marl bench NAME --help` shows a benchmark's own options."""
+
+# MARL_DOCS_QUICK (see agents.commands): arguments appended after the user's (argparse keeps the last
+# value), so a benchmark runs its whole code path on a smoke-test budget. --quick also sends the results
+# to results/*_quick rather than over the measured figures.
+QUICK_ARGS = {
+    "env-speed": "--quick --seconds 0.2",
+    "learner-speed": "--quick --episodes 20",
+    "circle": "--quick --seeds 0 --episodes 20 --eval-episodes 20 --challenge-episodes 20",
+    "free-kick": "--quick --seeds 0 --episodes 20 --validate-every 10 --validation-episodes 2",
+    "matchups": "--quick --episodes 5",
+    "ddpg-speed": "--quick --episodes 5",
+    "benchmarl": "--quick --episodes 20",
+}
 
 
 def benchmarks_dir() -> Path:
@@ -85,9 +100,13 @@ def run(args: argparse.Namespace) -> int:
     """Run the chosen script's ``main`` with the remaining arguments; its exit status is ours."""
     script = benchmarks_dir() / BENCHMARKS[args.name][0]
     module = load(args.name)
+    script_args = list(args.args)
+    if quick() and args.name in QUICK_ARGS:
+        quick_note(f"{args.name}: appending {QUICK_ARGS[args.name]}")
+        script_args += QUICK_ARGS[args.name].split()
     argv = sys.argv
-    sys.argv = [str(script), *args.args]  # scripts that record their command line read sys.argv
+    sys.argv = [str(script), *script_args]  # scripts that record their command line read sys.argv
     try:
-        return int(module.main(args.args) or 0)
+        return int(module.main(script_args) or 0)
     finally:
         sys.argv = argv

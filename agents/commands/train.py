@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from agents.commands import quick_cap
 from agents.config import load_run_config
 from agents.loggers import LOGGERS, logger_names
 from agents.trainer import Trainer
@@ -62,9 +63,10 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError("--resume takes the run's own config.yaml: drop CONFIG, --set and --out")
         if args.episodes is not None and args.episodes < 0:
             raise ValueError(f"--episodes {args.episodes}: expected a total episode budget >= 0")
+        episodes = quick_cap(args.episodes, "--episodes")  # MARL_DOCS_QUICK: see agents/commands/__init__.py
         trainer = Trainer.resume(
             args.resume,
-            episodes=args.episodes,
+            episodes=episodes,
             progress=args.progress,
             trust_config=args.trust_config,
             loggers=None if args.loggers is None else logger_names(args.loggers),
@@ -80,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
             config.train.progress = args.progress
         if args.loggers is not None:  # recorded in config.yaml, as --progress is
             config.train.logger = logger_names(args.loggers)
+        config.train.episodes = quick_cap(config.train.episodes, "train.episodes")  # MARL_DOCS_QUICK
         out = Path(args.out) if args.out else _free_run_dir(Path("runs") / config.name)
         check_out_dir(out)
         base = Path(args.config).resolve().parent if args.config else None
