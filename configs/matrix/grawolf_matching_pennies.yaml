@@ -1,10 +1,10 @@
-# GraWoLF self-play on matching pennies (agents/matrix_game.py): one state, two actions, one-hot features.
+# GraWoLF self-play on matching pennies (marl_envs/matrix_game.py): one state, two actions, one-hot features.
 # The WoLF variant's policies spiral in to the mixed equilibrium (0.5, 0.5); with
 # --set learners.*.config.variant=fast they spiral out to the pure strategies.
 name: grawolf_matching_pennies
 seed: 0
 env:
-  id: agents.matrix_game:parallel_env
+  id: marl_envs.matrix_game:parallel_env
   kwargs: {game: matching_pennies}
 learners:
   row:

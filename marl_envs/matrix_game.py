@@ -3,7 +3,7 @@
 Each episode is one round: both players pick a row / column at once and receive their payoffs, and the
 episode terminates. The observation is always ``0`` (``Discrete(1)``): a single-state game, where WoLF's
 effect (converging to a mixed equilibrium where fixed-rate gradient play circles around it) shows within a
-few thousand rounds. Use it from a run config as ``env: {id: "agents.matrix_game:parallel_env", kwargs:
+few thousand rounds. Use it from a run config as ``env: {id: "marl_envs.matrix_game:parallel_env", kwargs:
 {game: matching_pennies}}``.
 """
 
