@@ -3,8 +3,8 @@
 Each episode is one round: both players pick a row / column at once and receive their payoffs, and the
 episode terminates. The observation is always ``0`` (``Discrete(1)``): a single-state game, where WoLF's
 effect (converging to a mixed equilibrium where fixed-rate gradient play circles around it) shows within a
-few thousand rounds. Use it from a run config as ``env: {id: "marl_envs.matrix_game:parallel_env", kwargs:
-{game: matching_pennies}}``.
+few thousand rounds. It is registered as ``matrix_game`` (``marl_envs/matrix_game-v0``): use it from a run
+config as ``env: {id: matrix_game, kwargs: {game: matching_pennies}}``.
 """
 
 from __future__ import annotations
@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
-from pettingzoo import ParallelEnv
+from pettingzoo import AECEnv, ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec
 
 from marl_envs.core import validation
 
@@ -112,4 +113,13 @@ class MatrixGameEnv(ParallelEnv):
 
 
 def parallel_env(**kwargs: Any) -> MatrixGameEnv:
+    """The PettingZoo ``ParallelEnv`` (see :class:`MatrixGameEnv` for the keyword arguments)."""
     return MatrixGameEnv(**kwargs)
+
+
+raw_env = parallel_env
+
+
+def env(**kwargs: Any) -> AECEnv:
+    """The AEC form of the env, through PettingZoo's parallel-to-AEC conversion."""
+    return parallel_to_aec(parallel_env(**kwargs))

@@ -31,7 +31,7 @@ def matching_pennies(variant: str, seed: int, episodes: int) -> np.ndarray:
     }
     data = {
         "seed": seed,
-        "env": {"id": "marl_envs.matrix_game:parallel_env", "kwargs": {"game": "matching_pennies"}},
+        "env": {"id": "matrix_game", "kwargs": {"game": "matching_pennies"}},
         "learners": {side: {**learner, "agents": [side]} for side in ("row", "column")},
         "train": {"progress": "off"},
     }

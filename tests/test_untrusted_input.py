@@ -94,7 +94,7 @@ def test_which_env_ids_are_code():
     for registered in ("reach_circle", "free_kick", "marl_envs/reach_circle-v0", "marl_envs.reach_circle_v0"):
         assert not is_code_env_id(registered)
     assert not is_code_env_id("marl_envs.free_kick_v0:parallel_env")  # a registered env's own entry point
-    assert not is_code_env_id("agents.matrix_game:parallel_env")  # the package's own env
+    assert not is_code_env_id("marl_envs.matrix_game_v0:parallel_env")  # the matrix game, registered too
     assert is_code_env_id("os:system") and is_code_env_id("mpe2.simple_spread_v3:parallel_env")
 
 

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 
-from marl_envs.registration import ENVS
+from marl_envs.registration import ENVS, load_entry_point
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -21,18 +20,19 @@ def describe_envs() -> str:
     """A text table of every registered env, built by instantiating each with its defaults."""
     lines = []
     for entry in ENVS:
-        env = importlib.import_module(entry.module).parallel_env()
+        env = load_entry_point(entry.parallel_env)()
         lines.append(f"{entry.name}  ({entry.id}; from marl_envs import {entry.module.rsplit('.', 1)[-1]})")
         lines.append(f"  {entry.summary}")
         for agent in env.possible_agents:
             lines.append(f"  {agent}: action {env.action_space(agent)}")
             lines.append(f"  {' ' * len(agent)}  observation {env.observation_space(agent)}")
-        for gym_id in getattr(entry, "gymnasium_ids", ()):
-            lines.append(f"  gymnasium view: {gym_id}")
+        for view in entry.gymnasium_views:
+            lines.append(f"  gymnasium view: {view.id}")
         env.close()
     return "\n".join(lines)
 
 
 def run(args: argparse.Namespace) -> int:
+    """Print :func:`describe_envs`."""
     print(describe_envs())
     return 0

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from agents.load import FunctionPolicy, Policies, load
-from marl_envs.registration import ENVS, EnvEntry, find_env
+from marl_envs.registration import ENVS, EnvEntry, find_env, load_entry_point
 
 POLICIES = ("random", "scripted")
 FORMATS = ("gif", "mp4")
@@ -109,24 +109,21 @@ def run(args: argparse.Namespace) -> int:
             print(f"marl rollout: error: {err}", file=sys.stderr)
             return 2
     entry = find_env(args.env)
-    module = importlib.import_module(entry.module)
     run_dir, checkpoint = _run_spec(args.policy)
     plot = None
     if args.plot is not None:
-        plot = getattr(module, "plot_episode", None)
-        if plot is None:
-            raise ValueError(
-                f"env {entry.name!r} has no trajectory plot (--plot); envs with one: {_having('plot_episode')}"
-            )
+        if entry.plot is None:
+            raise ValueError(f"env {entry.name!r} has no trajectory plot (--plot); envs with one: {_having('plot')}")
+        plot = load_entry_point(entry.plot.entry_point)
     kwargs: dict[str, Any] = {}
     if run_dir is not None:
         kwargs.update(_run_env_kwargs(run_dir, entry))
     kwargs["render_mode"] = "rgb_array" if out_path else None
-    if plot is not None:
-        kwargs.update(getattr(module, "PLOT_ENV_KWARGS", {}))  # what the env records for its plot
-    env = module.parallel_env(**kwargs)
+    if entry.plot is not None and plot is not None:
+        kwargs.update(entry.plot.env_kwargs)  # what the env records for its plot
+    env = load_entry_point(entry.parallel_env)(**kwargs)
     rng = np.random.default_rng(args.seed)
-    loaded, players = _players(args, entry, module, env, run_dir, checkpoint, rng)
+    loaded, players = _players(args, entry, env, run_dir, checkpoint, rng)
     labels = _labels(env, loaded, players)
     print("players: " + ", ".join(f"{agent}: {label}" for agent, label in labels.items()))
     frames: list[np.ndarray] = []
@@ -213,7 +210,6 @@ def play_episode(
 def _players(
     args: argparse.Namespace,
     entry: EnvEntry,
-    module: Any,
     env: Any,
     run_dir: Path | None,
     checkpoint: int | None,
@@ -234,14 +230,13 @@ def _players(
         if unknown:
             raise ValueError(f"--random {unknown}: not agents of {entry.name}; its agents are {agents}")
         if args.policy == "scripted":
-            make_team = getattr(module, "scripted_policy", None)
-            if make_team is None:
+            if entry.scripted_team is None:
                 raise ValueError(
                     f"env {entry.name!r} has no scripted policy; use --policy random (envs with a scripted team: "
-                    f"{_having('scripted_policy')}), or give agents scripted policies by name: "
+                    f"{_having('scripted_team')}), or give agents scripted policies by name: "
                     f"--scripted AGENT=NAME{_scripted_names(entry)}"
                 )
-            team = make_team(env)
+            team = load_entry_point(entry.scripted_team)(env)
             players = {agent: FunctionPolicy(agent, team.act, "scripted team") for agent in agents}
         else:
             players = {agent: _random_player(env, agent, rng) for agent in agents}
@@ -364,6 +359,7 @@ def _title(shape: tuple[int, ...], title: str, lines: list[str]) -> np.ndarray:
     return title_frame((shape[1], shape[0]), title, lines)
 
 
-def _having(attribute: str) -> str:
-    names = [e.name for e in ENVS if hasattr(importlib.import_module(e.module), attribute)]
+def _having(field: str) -> str:
+    """The registered envs that declare ``field`` (an :class:`EnvEntry` field such as ``plot``)."""
+    names = [e.name for e in ENVS if getattr(e, field) is not None]
     return ", ".join(names) or "none"

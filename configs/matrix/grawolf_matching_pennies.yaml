@@ -4,7 +4,7 @@
 name: grawolf_matching_pennies
 seed: 0
 env:
-  id: marl_envs.matrix_game:parallel_env
+  id: matrix_game
   kwargs: {game: matching_pennies}
 learners:
   row:

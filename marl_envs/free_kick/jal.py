@@ -137,6 +137,3 @@ class FreeKickJALEnv(gymnasium.Env):
 
     def close(self) -> None:
         self.sim.close()
-
-
-FreeKickJAL = FreeKickJALEnv  # the Gymnasium registry's entry point name (see marl_envs.registration)
