@@ -219,6 +219,12 @@ class Policies(Mapping[str, AgentPolicy]):
         return len(self._policies)
 
     @property
+    def runner(self) -> Runner:
+        """The :class:`~agents.runner.Runner` these policies act through: ``runner.play(seed, learn=False)``
+        plays a whole episode with them, as the trainer's evaluations do (``marl rollout`` plays that way)."""
+        return self._runner
+
+    @property
     def env_id(self) -> str:
         """The env the run was trained in (``env.id`` of its config)."""
         return self.config.env.id

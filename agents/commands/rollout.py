@@ -14,7 +14,11 @@ Who plays each agent:
 Episode ``k`` is reset with ``SEED + k``. ``--render gif OUT`` or ``--render mp4 OUT`` writes every frame;
 before each episode a title card names the episode, its seed and who plays whom (``--no-title`` leaves
 it out), and each episode's last frame, with its outcome, is held for a second. ``--plot OUT.png`` writes
-the trajectory plot of the first episode where the env has one.
+the trajectory plot of the first episode where the env has one (its :class:`~marl_envs.registration.PlotHook`).
+
+Every episode is :meth:`agents.runner.Runner.play`, the env loop the trainer and ``marl evaluate`` use:
+a run's policies decide through their Runner, and the players given here act for their agents inside the
+env the Runner steps (:class:`_RolloutEnv`), which also collects the frames.
 """
 
 from __future__ import annotations
@@ -27,8 +31,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pettingzoo.utils.wrappers import BaseParallelWrapper
 
+from agents.config import EnvConfig, LearnerEntry, RunConfig
 from agents.load import FunctionPolicy, Policies, load
+from agents.random_learner import Config as RandomConfig
+from agents.runner import Runner
 from marl_envs.registration import ENVS, EnvEntry, find_env, load_entry_point
 
 POLICIES = ("random", "scripted")
@@ -97,6 +105,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Play ``args.episodes`` episodes through the Runner; print each, write the video and the plot."""
     if args.episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
     if args.fps is not None and not args.fps > 0:
@@ -110,35 +119,46 @@ def run(args: argparse.Namespace) -> int:
             return 2
     entry = find_env(args.env)
     run_dir, checkpoint = _run_spec(args.policy)
-    plot = None
+    plot_hook = None
     if args.plot is not None:
-        if entry.plot is None:
+        plot_hook = entry.plot
+        if plot_hook is None:
             raise ValueError(f"env {entry.name!r} has no trajectory plot (--plot); envs with one: {_having('plot')}")
-        plot = load_entry_point(entry.plot.entry_point)
+    plot = None if plot_hook is None else load_entry_point(plot_hook.entry_point)
     kwargs: dict[str, Any] = {}
     if run_dir is not None:
         kwargs.update(_run_env_kwargs(run_dir, entry))
     kwargs["render_mode"] = "rgb_array" if out_path else None
-    if entry.plot is not None and plot is not None:
-        kwargs.update(entry.plot.env_kwargs)  # what the env records for its plot
+    if plot_hook is not None:
+        kwargs.update(plot_hook.env_kwargs)  # what the env records for its plot
     env = load_entry_point(entry.parallel_env)(**kwargs)
+    if out_path is not None and "rgb_array" not in env.metadata.get("render_modes", ()):
+        modes = list(env.metadata.get("render_modes", ()))
+        env.close()
+        raise ValueError(f"--render: env {entry.name!r} draws no frames (render modes {modes}, not 'rgb_array')")
+    played = _RolloutEnv(env)
     rng = np.random.default_rng(args.seed)
-    loaded, players = _players(args, entry, env, run_dir, checkpoint, rng)
+    loaded, players = _players(args, entry, env, played, run_dir, checkpoint, rng)
+    played.players = players
+    runner = loaded.runner if loaded is not None else Runner(_stand_ins(entry, env), env=played)
     labels = _labels(env, loaded, players)
     print("players: " + ", ".join(f"{agent}: {label}" for agent, label in labels.items()))
     frames: list[np.ndarray] = []
-    fps = float(args.fps or getattr(env, "render_fps", None) or env.metadata["render_fps"])
-    hold = max(1, round(HOLD_SECONDS * fps))
+    fps, hold = 0.0, 0
+    if out_path is not None:
+        fps = float(args.fps or getattr(env, "render_fps", None) or env.metadata["render_fps"])
+        hold = max(1, round(HOLD_SECONDS * fps))
     outcomes: Counter[str] = Counter()
     for episode in range(args.episodes):
         seed = args.seed + episode
-        episode_frames: list[np.ndarray] | None = [] if out_path else None
-        result = play_episode(env, seed, loaded, players, frames=episode_frames)
-        summary = ", ".join(f"{agent} {value:+.3f}" for agent, value in result["returns"].items())
-        outcome = f", outcome {result['outcome']}" if result.get("outcome") else ""
-        print(f"episode {episode}: {result['steps']} steps, {result['time']:.2f} s, returns {summary}{outcome}")
-        if result.get("outcome"):
-            outcomes[result["outcome"]] += 1
+        played.frames = [] if out_path else None
+        result = runner.play(seed, learn=False)
+        episode_frames = played.frames
+        summary = ", ".join(f"{agent} {value:+.3f}" for agent, value in result.returns.items())
+        outcome = f", outcome {result.outcome}" if result.outcome else ""
+        print(f"episode {episode}: {result.steps} steps, {result.time:.2f} s, returns {summary}{outcome}")
+        if result.outcome:
+            outcomes[result.outcome] += 1
         if episode_frames:
             if not args.no_title:
                 lines = [f"seed {seed}", *(f"{agent}: {label}" for agent, label in labels.items())]
@@ -164,46 +184,58 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def play_episode(
-    env: Any,
-    seed: int,
-    loaded: Policies | None,
-    players: dict[str, Any],
-    frames: list | None = None,
-) -> dict[str, Any]:
-    """One episode from ``env.reset(seed=seed)``: ``players[agent].act(observation, info)`` for the agents in
-    ``players``, the run's policies ``loaded.act(observations, infos)`` for the others; collects rendered
-    frames if given a list."""
-    observations, infos = env.reset(seed=seed)
-    if loaded is not None:
-        loaded.reset()
-    for player in players.values():
-        player.reset()
-    returns = dict.fromkeys(env.possible_agents, 0.0)
-    steps, elapsed = 0, 0.0
-    # Envs whose steps are long (free_kick: 1 s) hand over the frames in between for a smooth video.
-    step_frames = getattr(env, "render_step_frames", None)
-    if frames is not None:
-        frames.extend(step_frames() if step_frames else [env.render()])
-    while env.agents:
-        actions = loaded.act(observations, infos) if loaded is not None else {}
-        for agent in env.agents:
-            if agent in players:
-                actions[agent] = players[agent].act(observations[agent], infos.get(agent))
-        observations, rewards, _, _, infos = env.step(actions)
-        for agent, reward in rewards.items():
-            returns[agent] += float(reward)
-        steps += 1
-        elapsed = max((info.get("time", steps) for info in infos.values()), default=steps)
-        if frames is not None:
-            frames.extend(step_frames() if step_frames else [env.render()])
-    outcomes = {info.get("outcome") for info in infos.values()} - {None}
-    return {
-        "returns": returns,
-        "steps": steps,
-        "time": float(elapsed),
-        "outcome": outcomes.pop() if len(outcomes) == 1 else None,
+# -- the env the Runner plays ----------------------------------------------------------------------------
+class _RolloutEnv(BaseParallelWrapper):
+    """The env as rollout hands it to the :class:`~agents.runner.Runner`, whose ``play`` is the env loop.
+
+    The Runner decides for every agent (the run's policies, or stand-ins without a run); for the agents in
+    :attr:`players` the env gets the player's action instead, chosen on that agent's observation and info
+    of the same step (a busy agent's player repeats its action). The players act here rather than as
+    learners of the Runner so that they keep their own seeds (``--seed``), and so that one agent of a
+    run's shared or joint learner can be replaced while the learner still decides as it did. With a list
+    in :attr:`frames`, every frame of the episode is appended to it.
+    """
+
+    def __init__(self, env: Any) -> None:
+        super().__init__(env)
+        self.players: dict[str, FunctionPolicy] = {}
+        self.frames: list[np.ndarray] | None = None
+        # Envs whose steps are long (free_kick: 1 s) hand over the frames in between for a smooth video.
+        self._step_frames = getattr(env, "render_step_frames", None)
+        self._observations: dict[str, Any] = {}
+        self._infos: dict[str, Any] = {}
+
+    def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
+        observations, infos = self.env.reset(seed=seed, options=options)
+        for player in self.players.values():
+            player.reset()
+        self._observations, self._infos = observations, infos
+        self._record()
+        return observations, infos
+
+    def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
+        actions = dict(actions)
+        for agent in self.env.agents:
+            if agent in self.players:
+                actions[agent] = self.players[agent].act(self._observations[agent], self._infos.get(agent))
+        result = self.env.step(actions)
+        self._observations, self._infos = result[0], result[4]
+        self._record()
+        return result
+
+    def _record(self) -> None:
+        if self.frames is not None:
+            self.frames.extend(self._step_frames() if self._step_frames else [self.env.render()])
+
+
+def _stand_ins(entry: EnvEntry, env: Any) -> RunConfig:
+    """Without a run, rollout's players act for every agent; the Runner still needs a learner for each:
+    a frozen ``random`` one, whose actions the env never gets."""
+    learners = {
+        agent: LearnerEntry(type="random", agents=[agent], frozen=True, config=RandomConfig())
+        for agent in env.possible_agents
     }
+    return RunConfig(name=f"rollout_{entry.name}", env=EnvConfig(id=entry.name), learners=learners)
 
 
 # -- who plays ------------------------------------------------------------------------------------------
@@ -211,20 +243,22 @@ def _players(
     args: argparse.Namespace,
     entry: EnvEntry,
     env: Any,
+    played: _RolloutEnv,
     run_dir: Path | None,
     checkpoint: int | None,
     rng: np.random.Generator,
-) -> tuple[Policies | None, dict[str, Any]]:
-    """The run's policies (or None) and the per-agent players that replace or stand in for them."""
+) -> tuple[Policies | None, dict[str, FunctionPolicy]]:
+    """The run's policies (or None), built for ``played``, and the per-agent players that replace or
+    stand in for them, built for ``env``."""
     agents = list(env.possible_agents)
     scripted = _scripted_choices(args.scripted, agents)
     both = sorted(set(scripted) & set(args.random))
     if both:
         raise ValueError(f"agents {both} are given both --random and --scripted; choose one for each")
-    players: dict[str, Any] = {}
+    players: dict[str, FunctionPolicy] = {}
     loaded = None
     if run_dir is not None:
-        loaded = load(run_dir, checkpoint, random=args.random, env=env)
+        loaded = load(run_dir, checkpoint, random=args.random, env=played)
     else:
         unknown = [name for name in args.random if name not in agents]
         if unknown:
