@@ -143,3 +143,29 @@ def test_rollout_bad_input_is_a_clear_error(capsys, tmp_path, circle_run):
         assert message in capsys.readouterr().err, extra
     assert main(["rollout", "free_kick", "--policy", str(circle_run)]) == 2
     assert "was trained on env 'reach_circle', not 'free_kick'" in capsys.readouterr().err
+
+
+def test_every_episode_is_played_by_the_runner(circle_run, monkeypatch, capsys):
+    """One env loop: rollout's episodes, trained or not, are Runner.play's."""
+    from agents.runner import Runner
+
+    played = []
+    play = Runner.play
+
+    def counted(self, seed, learn, *args, **kwargs):
+        played.append((seed, learn))
+        return play(self, seed, learn, *args, **kwargs)
+
+    monkeypatch.setattr(Runner, "play", counted)
+    assert main(["rollout", "reach_circle", "--episodes", "2", "--seed", "4", "--scripted", "defender=block"]) == 0
+    assert main(["rollout", "reach_circle", "--policy", str(circle_run), "--episodes", "2"]) == 0
+    assert played == [(4, False), (5, False), (0, False), (1, False)]
+
+
+def test_an_env_without_frames_plays_but_refuses_to_render(tmp_path, capsys):
+    assert main(["rollout", "matrix_game", "--episodes", "2"]) == 0
+    printed = capsys.readouterr().out
+    assert "players: row: random, column: random" in printed and printed.count("1 steps") == 2
+    assert main(["rollout", "matrix_game", "--render", "gif", str(tmp_path / "x.gif")]) == 2
+    assert "env 'matrix_game' draws no frames" in capsys.readouterr().err
+    assert not (tmp_path / "x.gif").exists()
