@@ -278,9 +278,6 @@ class UntrustedConfigError(ConfigError):
     """A config from a run directory names code to run (a ``module:callable`` env id) and is not trusted."""
 
 
-# ``module:callable`` ids that are this package's own envs: they run nothing a user did not install with it.
-OWN_ENV_ENTRY_POINTS = frozenset({"agents.matrix_game:parallel_env"})
-
 # The ``module:callable`` env ids this process was given in a config it trusts; see :func:`trust_env_id`.
 _trusted_env_ids: set[str] = set()
 
@@ -289,14 +286,15 @@ def is_code_env_id(env_id: str) -> bool:
     """Whether ``env_id`` names code to import and call (``module:callable``) rather than a registered env.
 
     marl_envs names and ids and PettingZoo registry ids (which contain no ``:``) are registered; so are
-    the registered envs' own entry points (``marl_envs.reach_circle_v0:parallel_env``) and
-    :data:`OWN_ENV_ENTRY_POINTS`. Every other ``module:callable`` is code.
+    the registered envs' own entry points (``marl_envs.reach_circle_v0:parallel_env``): they run nothing a
+    user did not install with this package. Every other ``module:callable`` is code.
     """
-    if ":" not in env_id or env_id in OWN_ENV_ENTRY_POINTS:
+    if ":" not in env_id:
         return False
     from marl_envs.registration import ENVS
 
-    return env_id not in {f"{entry.module}:parallel_env" for entry in ENVS}
+    own = {f"{entry.module}:parallel_env" for entry in ENVS} | {entry.parallel_env for entry in ENVS}
+    return env_id not in own
 
 
 def trust_env_id(env_id: str) -> None:

@@ -128,7 +128,11 @@ _DIGEST = textwrap.dedent(
 def test_pymunk_public_api_fallback_plays_the_same_episodes():
     runs = {}
     for fallback in ("0", "1"):
-        env = {**os.environ, "MARL_ENVS_PYMUNK_FALLBACK": fallback, "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "tests")])}
+        env = {
+            **os.environ,
+            "MARL_ENVS_PYMUNK_FALLBACK": fallback,
+            "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "tests")]),
+        }
         result = subprocess.run(
             [sys.executable, "-c", _DIGEST], capture_output=True, text=True, env=env, cwd=ROOT, timeout=300
         )
