@@ -49,6 +49,7 @@ nav:
   - Envs:
       - reach_circle: envs/reach_circle.md
       - free_kick: envs/free_kick.md
+      - matrix_game: envs/matrix_game.md
   - Learners:
       - GraWoLF: agents/grawolf.md
       - DDPG IL/JAL: agents/ddpg.md
