@@ -1,5 +1,5 @@
 # The documentation site: `pip install -e ".[docs]"`, then `mkdocs serve` (or `mkdocs build --strict`,
-# which tests/test_docs_site.py runs so that a broken link or a stale API name fails the tests).
+# which tests/docs/test_docs_site.py runs so that a broken link or a stale API name fails the tests).
 site_name: marl-envs
 site_description: Multi-robot reinforcement learning tasks (PettingZoo on pymunk) and the learners that solved them.
 docs_dir: docs

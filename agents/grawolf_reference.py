@@ -19,7 +19,7 @@ costs O(rows): a reference to read and to test :class:`agents.grawolf.GraWoLF` a
 with. It computes what that learner computes, in the same order: when a transition ``s -> s'`` closes,
 the actor step at ``s`` (with the ``pi``, ``pi_avg`` and ``Q`` of the moment ``s`` was decided), the
 trace, the decision at ``s'`` (a uniform draw from the learner's generator), then the critic step with
-both ``Q`` from the weights before it. The values agree to rounding: see ``tests/test_grawolf_reference.py``.
+both ``Q`` from the weights before it. The values agree to rounding: see ``tests/agents/test_grawolf_reference.py``.
 Not a registered learner type.
 """
 

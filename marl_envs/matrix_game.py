@@ -84,7 +84,11 @@ class MatrixGameEnv(ParallelEnv):
         self.agents: list[str] = []
         self._action_spaces = {"row": spaces.Discrete(table.shape[0]), "column": spaces.Discrete(table.shape[1])}
         self._observation_space = spaces.Discrete(1)
+        if render_mode is not None:
+            raise ValueError(f"render_mode must be None: {self.metadata['name']} does not render, got {render_mode!r}")
         self.render_mode = render_mode
+        # The one observation, typed as Discrete(1) samples are (PettingZoo's API test checks the dtype).
+        self._state = np.int64(0)
 
     def observation_space(self, agent: str) -> spaces.Discrete:
         return self._observation_space
@@ -93,8 +97,11 @@ class MatrixGameEnv(ParallelEnv):
         return self._action_spaces[agent]
 
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
+        # Nothing is random, but a bad seed or options are refused as by the other envs.
+        validation.check_seed(self.metadata["name"], seed)
+        validation.check_reset_options(self.metadata["name"], options, ())
         self.agents = self.possible_agents[:]
-        return dict.fromkeys(self.agents, 0), {agent: {} for agent in self.agents}
+        return dict.fromkeys(self.agents, self._state), {agent: {} for agent in self.agents}
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
         validation.check_step_agents(self.metadata["name"], self.agents, actions)
@@ -104,7 +111,7 @@ class MatrixGameEnv(ParallelEnv):
         agents, self.agents = self.agents, []
         rewards = {"row": float(row_reward), "column": float(column_reward)}
         return (
-            dict.fromkeys(agents, 0),
+            dict.fromkeys(agents, self._state),
             rewards,
             dict.fromkeys(agents, True),
             dict.fromkeys(agents, False),

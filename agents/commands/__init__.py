@@ -6,7 +6,7 @@ say so on stderr: ``marl train`` (``train.episodes``, ``--resume --episodes``), 
 ``marl challenge`` (``--episodes``, ``--eval-episodes``), ``marl sweep`` (seeds and ``train.episodes``),
 ``marl reproduce`` (seeds, episodes) and ``marl bench`` (each benchmark's smallest budget). Every other
 setting stays as given, so the same code paths run end to end in seconds. The documentation pages name
-it: ``tests/test_docs_snippets.py`` runs every command of the docs this way, so the commands a reader
+it: ``tests/docs/test_docs_snippets.py`` runs every command of the docs this way, so the commands a reader
 sees are the commands that are tested.
 """
 

@@ -8,7 +8,7 @@ paths the fast update and the acting path use:
   activation and the matching backward pass that writes the weight gradients straight into
   preallocated ``.grad`` tensors. For a batch of 4000 on one core they do the same matrix products as
   autograd without its graph bookkeeping, temporary masks and extra copies
-  (``tests/test_ddpg_networks.py`` checks the gradients against autograd's).
+  (``tests/agents/test_ddpg_networks.py`` checks the gradients against autograd's).
 - :meth:`MLP.act_numpy`: one observation through the network in numpy, reading the live torch weights
   through shared memory (no copy after an update). One 18-value observation through the paper's actor
   takes about 9 microseconds this way, against about 44 through ``nn.Module.__call__`` (one core).

@@ -18,7 +18,7 @@ Two implementations compute the same thing (``Config.update_impl``):
   preallocated tensors, the critic's input ``[s, a]`` read as a column slice of the sampled batch, and the
   actor's gradient taken only through the critic's action columns. On one core and a batch of 4000 it
   spends its time in the matrix products themselves; see ``docs/agents/ddpg.md`` for the measured speed.
-  ``tests/test_ddpg_update.py`` checks that both give the same networks after an update.
+  ``tests/agents/test_ddpg_update.py`` checks that both give the same networks after an update.
 
 Options (all off by default, which is the paper's DDPG above, computed exactly as before):
 

@@ -137,7 +137,7 @@ class Pitch:
     """
 
     # Skip the physics steps in which nothing moves and nothing touches (a kick's idle seconds): they
-    # would change nothing. tests/test_free_kick_physics.py plays the same episodes without the skip.
+    # would change nothing. tests/envs/test_free_kick_physics.py plays the same episodes without the skip.
     skip_idle_steps = True
 
     def __init__(self, settings: PhysicsSettings, layout: dict[str, Any]) -> None:

@@ -22,7 +22,7 @@ from agents.ddpg.prioritized import PrioritizedSampler, SumTree
 from agents.ddpg.replay import ReplayBuffer
 from agents.ddpg.update import DDPGUpdate
 from agents.trainer import Runner, Trainer
-from tests.test_ddpg_learner import mpe_config
+from tests.agents.test_ddpg_learner import mpe_config
 
 GAMMA = 0.9
 

@@ -16,7 +16,7 @@ from agents.config import (
 )
 from agents.grawolf import Config as GraWoLFConfig
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def write(tmp_path: Path, text: str) -> Path:

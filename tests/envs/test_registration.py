@@ -15,7 +15,7 @@ from pettingzoo import AECEnv, ParallelEnv
 import marl_envs
 from marl_envs.registration import ENVS, EnvEntry, GymnasiumView, PlotHook, find_env, load_entry_point, register_all
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 VIEWS = [view for entry in ENVS for view in entry.gymnasium_views]
 
 

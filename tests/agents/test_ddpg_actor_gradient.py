@@ -15,8 +15,8 @@ from agents.ddpg import Config, build
 from agents.ddpg.networks import MLP
 from agents.ddpg.replay import ReplayBuffer
 from agents.ddpg.update import DDPGUpdate, inverted_logistic_grad
-from tests.test_ddpg_learner import mpe_config
-from tests.test_ddpg_options import small, spec, transition, update_for
+from tests.agents.test_ddpg_learner import mpe_config
+from tests.agents.test_ddpg_options import small, spec, transition, update_for
 
 
 def test_inverted_gradient_scales_by_the_room_left_toward_the_bound_it_points_to():

@@ -3,12 +3,10 @@
 import math
 import subprocess
 import sys
-import types
 
 import numpy as np
 import pettingzoo
 import pytest
-from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parallel_seed_test, render_test
 
 import marl_envs
 from marl_envs import free_kick_v0
@@ -25,44 +23,16 @@ def random_actions(env, rng):
     return {a: rng.uniform(env.action_space(a).low, env.action_space(a).high).astype(np.float32) for a in env.agents}
 
 
-@pytest.mark.parametrize("reward_mode", ["individual", "team"])
-def test_parallel_api(reward_mode):
-    parallel_api_test(free_kick_v0.parallel_env(reward_mode=reward_mode), num_cycles=300)
-
-
-def test_aec_api():
-    api_test(free_kick_v0.env(), num_cycles=300)
-
-
-def slow_ball_free_kick() -> types.SimpleNamespace:
-    """free_kick_v0's two constructors with a nearly dead kick (kick_speed 0.01 m/s) and the defender 2 m off.
-
-    PettingZoo's max_cycles_test plays random actions and needs its episodes to last max_cycles steps;
-    with the default kick a random kick sends the ball out within a few steps in most runs. The limit's
-    semantics do not depend on the kick (nor on the defender, whose touch would also end an episode).
-    """
-    return types.SimpleNamespace(
-        parallel_env=lambda **kwargs: free_kick_v0.parallel_env(kick_speed=0.01, defender_distance=2.0, **kwargs),
-        env=lambda **kwargs: free_kick_v0.env(kick_speed=0.01, defender_distance=2.0, **kwargs),
-    )
-
-
-def test_max_cycles_under_pettingzoos_name():
-    for _ in range(5):  # random actions, unseeded: several runs
-        max_cycles_test(slow_ball_free_kick())
+# PettingZoo's API, seeding, max_cycles and rendering checks run for every registered env in
+# tests/envs/test_api.py; what follows is particular to the free kick.
+def test_max_cycles_is_pettingzoos_name_for_max_steps():
     assert free_kick_v0.parallel_env(max_cycles=7).max_steps == 7
     assert free_kick_v0.parallel_env(max_steps=7).max_cycles == 7
 
 
-def test_seeded_parallel_env():
-    parallel_seed_test(free_kick_v0.parallel_env)
-
-
-def test_render_headless(monkeypatch):
+def test_rgb_array_frames_show_the_field(monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    # The human window plays in real time at render_fps; a high rate keeps the test fast.
-    render_test(lambda render_mode=None: free_kick_v0.env(render_mode=render_mode, render_fps=250))
     env = free_kick_v0.parallel_env(render_mode="rgb_array")
     env.reset(seed=0)
     frame = env.render()

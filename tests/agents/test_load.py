@@ -235,7 +235,7 @@ def test_macro_actions_a_busy_member_repeats_as_in_the_trainer(tmp_path, monkeyp
 
 
 def test_the_docs_example_runs(circle_run, capsys):
-    page = (Path(__file__).resolve().parents[1] / "docs" / "agents" / "loading.md").read_text()
+    page = (Path(__file__).resolve().parents[2] / "docs" / "agents" / "loading.md").read_text()
     code = page.split("```python\n", 1)[1].split("```", 1)[0]
     assert len(code.strip().splitlines()) <= 12
     exec(code.replace('"runs/grawolf_reach_circle"', repr(str(circle_run))), {})

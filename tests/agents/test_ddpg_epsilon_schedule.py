@@ -6,8 +6,8 @@ import pytest
 
 from agents.config import ConfigError, load_run_config
 from agents.ddpg import Config, build
-from tests.test_ddpg_learner import mpe_config
-from tests.test_ddpg_options import small, spec, transition
+from tests.agents.test_ddpg_learner import mpe_config
+from tests.agents.test_ddpg_options import small, spec, transition
 
 
 def learner(**options):

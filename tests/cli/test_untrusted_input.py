@@ -415,5 +415,5 @@ def test_an_init_checkpoint_without_learners_is_refused(tmp_path):
 
 
 def test_the_docs_say_a_code_env_id_runs_code():
-    text = (Path(__file__).parents[1] / "docs" / "training.md").read_text()
+    text = (Path(__file__).parents[2] / "docs" / "training.md").read_text()
     assert "this runs code" in text and "--trust-config" in text

@@ -25,7 +25,7 @@ from marl_envs.free_kick.physics import Pitch
 from marl_envs.free_kick.roles import ATTACKERS, DEFENDER, KEEPER, ROBOTS
 from marl_envs.free_kick.scripted import policy
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 # The module, not the `env` function that the package exports under the same name.
 free_kick_env = importlib.import_module("marl_envs.free_kick.env")
 
@@ -131,7 +131,7 @@ def test_pymunk_public_api_fallback_plays_the_same_episodes():
         env = {
             **os.environ,
             "MARL_ENVS_PYMUNK_FALLBACK": fallback,
-            "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "tests")]),
+            "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "tests" / "envs")]),
         }
         result = subprocess.run(
             [sys.executable, "-c", _DIGEST], capture_output=True, text=True, env=env, cwd=ROOT, timeout=300

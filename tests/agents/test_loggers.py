@@ -16,7 +16,7 @@ from agents.config import ConfigError, load_run_config, read_yaml
 from agents.loggers import MissingLoggerPackageError, RunLoggers, logger_names, open_loggers, tagged_scalars
 from agents.trainer import Trainer
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 GRAWOLF = ROOT / "configs" / "reach_circle" / "grawolf.yaml"
 SHORT = ["train.episodes=30", "eval.every=10", "eval.episodes=5", "checkpoint.every=10", "train.progress=off"]
 NOT_SCALARS = {"kind", "episode", "seed"}

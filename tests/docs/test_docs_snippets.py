@@ -43,7 +43,7 @@ import pytest
 from agents.cli import main
 from agents.commands import QUICK_ENV, QUICK_EPISODES, quick_cap
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 # One command's limit: a hung command fails its snippet instead of the whole run. The module takes two
 # to three minutes on two busy cores, each command a few seconds.
 COMMAND_TIMEOUT_S = 120

@@ -9,7 +9,6 @@ import sys
 import numpy as np
 import pettingzoo
 import pytest
-from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, render_test
 
 import marl_envs
 from marl_envs import reach_circle_v0
@@ -34,24 +33,7 @@ def play(env, rng: np.random.Generator, steps: int, seed: int = 0):
             env.reset()
 
 
-# -- PettingZoo's own checks --------------------------------------------------------------------------
-def test_parallel_api():
-    parallel_api_test(reach_circle_v0.parallel_env(), num_cycles=1000)
-
-
-@pytest.mark.parametrize("kwargs", [{}, {"continuous_actions": True}, {"obs_mode": "global"}])
-def test_aec_api(kwargs):
-    api_test(reach_circle_v0.env(**kwargs), num_cycles=300)
-
-
-def test_render_headless():
-    render_test(reach_circle_v0.env)
-
-
-def test_max_cycles():
-    max_cycles_test(reach_circle_v0)
-
-
+# -- PettingZoo's own checks: tests/envs/test_api.py, for every registered env -------------------------
 def test_registered_on_import():
     env = pettingzoo.make("parallel", "marl_envs/reach_circle-v0", latency=0.0)
     assert isinstance(env, reach_circle_v0.ReachCircleEnv)
