@@ -5,7 +5,12 @@ import pytest
 
 from agents.cli import main
 from agents.config import load_run_config
-from agents.ddpg.validation import judge_run, validate_run, validation_from_summary, validations_from_history
+from agents.experiments.free_kick_validation import (
+    judge_run,
+    validate_run,
+    validation_from_summary,
+    validations_from_history,
+)
 from agents.trainer import Runner, Trainer, evaluate_runner
 
 FREE_KICK = "free_kick"

@@ -6,8 +6,8 @@ import pytest
 
 from agents.cli import main
 from agents.config import ConfigError
-from agents.ddpg.reproduce import PAPER, best_run, load_reproduce_config
-from agents.ddpg.validation import RunValidation
+from agents.experiments.ddpg import PAPER, best_run, load_reproduce_config
+from agents.experiments.free_kick_validation import RunValidation
 
 TINY = [
     "seeds=[0,1]",

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from agents.reproduce_grawolf import Protocol, run
+from agents.experiments.grawolf import Protocol, run
 from agents.sweep import run_jobs
 
 

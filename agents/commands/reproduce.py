@@ -5,17 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib
 
-# Experiment name -> module with add_arguments(parser) and run_from_args(args).
-EXPERIMENTS = {
-    "grawolf": (
-        "agents.reproduce_grawolf",
-        "GraWoLF on reach_circle_v0: wolf/slow/fast x 9 seeds, v random and challengers (Bowling & Veloso 2003)",
-    ),
-    "ddpg": (
-        "agents.ddpg.reproduce",
-        "DDPG IL and JAL on free_kick_v0 over seeds with validation (the free-kick paper), on a config's budget",
-    ),
-}
+from agents.experiments import EXPERIMENTS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

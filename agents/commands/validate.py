@@ -42,7 +42,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from agents.config import load_run_dir_config
-    from agents.ddpg.validation import check_free_kick, judge_run, read_history, validate_run, validations_from_history
+    from agents.experiments.free_kick_validation import (
+        check_free_kick,
+        judge_run,
+        read_history,
+        validate_run,
+        validations_from_history,
+    )
 
     run_dir = Path(args.run)
     if not run_dir.is_dir():

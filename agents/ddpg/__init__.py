@@ -5,10 +5,10 @@ The registry's entry point (``learners.<name>.type: ddpg`` in a run config): :cl
 (the replay buffer), :mod:`~agents.ddpg.actions` (the map onto the action Box and exploration),
 :mod:`~agents.ddpg.update` (one mini-batch update, with TD3's corrections as options),
 :mod:`~agents.ddpg.nstep` (n-step returns over semi-Markov transitions), :mod:`~agents.ddpg.prioritized`
-(proportional prioritized replay on a sum-tree), :mod:`~agents.ddpg.learner` (the learner),
-:mod:`~agents.ddpg.validation` (the free-kick paper's validation protocol, ``marl validate``) and
-:mod:`~agents.ddpg.reproduce` (``marl reproduce ddpg``). The algorithm and every parameter are described
-in ``docs/agents/ddpg.md``; results in ``docs/results/ddpg.md``.
+(proportional prioritized replay on a sum-tree) and :mod:`~agents.ddpg.learner` (the learner). The
+algorithm and every parameter are described in ``docs/agents/ddpg.md``. Task knowledge (a paper's
+validation protocol, its reproduction: ``marl reproduce ddpg``) lives in :mod:`agents.experiments`, not
+here; results in ``docs/results/ddpg.md``.
 """
 
 from typing import Any
@@ -17,7 +17,7 @@ __all__ = ["Config", "DDPGLearner", "build"]
 
 
 def __getattr__(name: str) -> Any:
-    # Lazy, so that importing agents.ddpg.reproduce or .validation (e.g. for `marl --help`) needs no torch:
+    # Lazy, so that importing the package or a torch-free submodule (e.g. for `marl --help`) needs no torch:
     # torch is an optional extra, and the envs, GraWoLF and the CLI work without it.
     if name in __all__:
         from agents.ddpg import learner

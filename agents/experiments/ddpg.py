@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from agents.config import ConfigError, apply_overrides, from_dict, load_run_config, param, read_yaml
-from agents.ddpg.validation import (
+from agents.experiments.free_kick_validation import (
     VALIDATION_EPISODES,
     RunValidation,
     Validation,
@@ -433,7 +433,7 @@ def run_from_args(args: argparse.Namespace, stream: Any = None) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m agents.ddpg.reproduce", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m agents.experiments.ddpg", description=__doc__.split("\n")[0])
     add_arguments(parser)
     return run_from_args(parser.parse_args(argv))
 
