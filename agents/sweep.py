@@ -13,7 +13,8 @@ directories they write are the same, so callers only pass ``backend``.
 
 The second half of the module is ``marl sweep``: :func:`run_sweep` trains one run config for every seed
 and grid point, one run directory each, skipping finished runs and resuming interrupted ones (a run
-directory trained with another config is refused, never reused), and :func:`summarise_sweep` aggregates
+directory trained with another config is refused, never reused; each run is the one training job of
+:mod:`agents.experiments.jobs`, which the reproductions use too), and :func:`summarise_sweep` aggregates
 their final metrics across seeds.
 """
 
@@ -28,13 +29,13 @@ import signal
 import sys
 import threading
 import time
-from collections import deque
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any, TypeVar
 
 from agents.checkpoint import RunLockedError
+from agents.experiments.jobs import check_jobs, train_job, train_run
 
 Job = TypeVar("Job")
 BACKENDS = ("local", "ray")
@@ -298,122 +299,17 @@ def plan_sweep(
         load_run_config(config, overrides=[*overrides, *assignments])
         folder = out / ",".join(assignments) if assignments else out
         for seed in seeds:
-            jobs.append({
-                "label": "/".join([*assignments, f"seed {seed}"]),
-                "point": ",".join(assignments),
-                "seed": seed,
-                "config": None if config is None else str(Path(config).resolve()),
-                "overrides": [*overrides, *assignments, f"seed={seed}"],
-                "run_dir": str((folder / f"seed_{seed}").resolve()),
-            })  # fmt: skip
-    return jobs
-
-
-def run_state(run_dir: str | Path, config: Any) -> str:
-    """What a sweep does with ``run_dir`` for the planned run ``config``: ``"new"``, ``"finished"`` or ``"resume"``.
-
-    A run directory is reused only for the config it was trained with: if its ``config.yaml`` differs in
-    any key but the display ones, or it has trained past ``train.episodes``, this is a ValueError naming
-    the keys. A run of the same config with a smaller budget than planned resumes up to the planned one
-    (the resumed run ends exactly as a fresh one would); a finished run is skipped.
-    """
-    from agents.config import recorded_differences
-    from agents.run_dir import latest_checkpoint
-
-    run_dir = Path(run_dir)
-    recorded = recorded_differences(run_dir, config)
-    if recorded is None:
-        return "new"
-    existing, changed = recorded
-    if changed:
-        raise ValueError(
-            f"{run_dir} holds a run of another config (it differs in {', '.join(changed)}); a sweep never reuses "
-            "it: choose another --out, or remove that run directory"
-        )
-    newest = latest_checkpoint(run_dir)
-    done = int(newest.stem.split("_")[1]) if newest is not None else 0
-    planned = config.train.episodes
-    if done > planned:
-        raise ValueError(
-            f"{run_dir} has trained {done} episodes, more than the planned train.episodes={planned}; choose "
-            "another --out, or remove that run directory"
-        )
-    if done == planned and existing.train.episodes == planned:
-        return "finished"
-    return "resume"
-
-
-def run_is_finished(run_dir: str | Path) -> bool:
-    """True when the run directory holds the checkpoint of its last training episode."""
-    from agents.config import read_yaml, run_config_from_dict
-    from agents.run_dir import latest_checkpoint
-
-    run_dir = Path(run_dir)
-    path = run_dir / "config.yaml"
-    newest = latest_checkpoint(run_dir)
-    if newest is None or not path.exists():
-        return False
-    return int(newest.stem.split("_")[1]) >= run_config_from_dict(read_yaml(path), str(path)).train.episodes
-
-
-def train_run(job: dict[str, Any]) -> dict[str, Any]:
-    """A sweep job: train one run, resume it from its last checkpoint, or skip it if it finished.
-
-    The whole job holds the run directory's lock, so its look at the directory and its writes are one
-    step, and a second sweep on the same ``--out`` is refused rather than interleaved. A run that Ctrl-C
-    stopped raises KeyboardInterrupt: the sweep stops too instead of going on to the next run.
-    """
-    from agents.checkpoint import RunLock
-    from agents.config import load_run_config
-    from agents.trainer import Trainer
-
-    run_dir = Path(job["run_dir"])
-    config = load_run_config(job["config"], overrides=job["overrides"])
-    with RunLock(run_dir) as lock:
-        state = run_state(run_dir, config)
-        if state == "finished":
-            status = "skipped (finished)"
-        else:
-            if state == "resume":
-                # run_state found config.yaml to be this job's config, which the user named: trusted.
-                trainer = Trainer.resume(
-                    run_dir, episodes=config.train.episodes, progress=False, lock=lock, trust_config=True
+            jobs.append(
+                train_job(
+                    (folder / f"seed_{seed}").resolve(),
+                    config=None if config is None else str(Path(config).resolve()),
+                    overrides=[*overrides, *assignments, f"seed={seed}"],
+                    label="/".join([*assignments, f"seed {seed}"]),
+                    point=",".join(assignments),
+                    seed=seed,
                 )
-                status = "resumed"
-            else:
-                trainer = Trainer(config, run_dir, progress=False, lock=lock)
-                status = "trained"
-            if trainer.run().interrupted:
-                raise KeyboardInterrupt
-        final = final_metrics(run_dir)
-    return {"label": job["label"], "point": job["point"], "seed": job["seed"], "run_dir": str(run_dir),
-            "status": status, "final": final}  # fmt: skip
-
-
-def final_metrics(run_dir: str | Path, window: int = 100) -> dict[str, float]:
-    """A run's headline numbers: its last evaluation (``eval/...``) and the mean of its last ``window``
-    training episodes (``train/...``), numeric metrics only."""
-    from agents.plots import iter_metrics
-
-    episodes: deque[dict[str, Any]] = deque(maxlen=window)  # one pass, the last window rows kept
-    last_eval = None
-    for row in iter_metrics(run_dir):
-        if row["kind"] == "episode":
-            episodes.append(row)
-        elif row["kind"] == "eval":
-            last_eval = row
-    final: dict[str, float] = {}
-    if last_eval is not None:
-        final.update({f"eval/{k}": float(v) for k, v in last_eval.items() if _is_number(v) and k != "episode"})
-    keys = {k for r in episodes for k, v in r.items() if _is_number(v) and k not in ("episode", "seed")}
-    for key in sorted(keys):
-        values = [float(r[key]) for r in episodes if key in r]
-        final[f"train/{key}"] = sum(values) / len(values)
-    return final
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
+            )
+    return jobs
 
 
 def summarise_sweep(results: Sequence[dict[str, Any]], out: str | Path) -> dict[str, Any]:
@@ -515,14 +411,12 @@ def run_sweep(
 ) -> dict[str, Any]:  # fmt: skip
     """Plan, run (skipping finished runs, resuming interrupted ones) and summarise a sweep.
 
-    Every existing run directory is checked against its planned config before any run starts (see
-    :func:`run_state`), so a sweep rerun with a changed config fails at once, naming the keys.
+    Every run is one :func:`agents.experiments.jobs.train_run` job. Every existing run directory is
+    checked against its planned config before any run starts (:func:`agents.experiments.jobs.check_jobs`),
+    so a sweep rerun with a changed config fails at once, naming the keys.
     """
-    from agents.config import load_run_config
-
     jobs = plan_sweep(config, seeds, grid, out, overrides)
-    for job in jobs:
-        run_state(job["run_dir"], load_run_config(job["config"], overrides=job["overrides"]))
+    check_jobs(jobs)
     stream = stream or sys.stderr
     done = {"count": 0}
 

@@ -6,7 +6,7 @@ import pytest
 
 from agents.cli import main
 from agents.config import ConfigError
-from agents.experiments.ddpg import PAPER, best_run, load_reproduce_config
+from agents.experiments.ddpg import PAPER, best_run, load_config
 from agents.experiments.free_kick_validation import RunValidation
 
 TINY = [
@@ -60,10 +60,10 @@ def test_best_run_prefers_success_then_goal_rate():
 
 def test_reproduce_config_errors_name_the_key():
     with pytest.raises(ConfigError, match="approaches"):
-        load_reproduce_config(None, ["approaches=[vdn]"])
+        load_config(None, ["approaches=[vdn]"])
     with pytest.raises(ConfigError, match="seeds"):
-        load_reproduce_config(None, ["seeds=[1,1]"])
+        load_config(None, ["seeds=[1,1]"])
     with pytest.raises(ConfigError, match=r"episodes: expected a value >= 1"):
-        load_reproduce_config(None, ["episodes=0"])
+        load_config(None, ["episodes=0"])
     with pytest.raises(ConfigError, match="unknown key"):
-        load_reproduce_config(None, ["budget=5"])
+        load_config(None, ["budget=5"])

@@ -11,8 +11,12 @@ from agents.experiments import EXPERIMENTS
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "reproduce",
-        help="run a paper's evaluation protocol (grawolf)",
-        description="Run a paper's whole protocol (training, evaluations, tables, figures) over the local cores.",
+        help="run a paper's evaluation protocol (" + ", ".join(EXPERIMENTS) + ")",
+        description=(
+            "Run a paper's whole protocol (training, evaluations, tables, figures) over the local cores or Ray. "
+            "Each experiment reads a YAML config of its own (--reproduce-config), whose keys --set and the named "
+            "flags override."
+        ),
     )
     experiments = parser.add_subparsers(dest="experiment", metavar="EXPERIMENT")
     experiments.required = True

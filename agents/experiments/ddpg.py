@@ -29,7 +29,6 @@ import json
 import math
 import os
 import sys
-import time
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -37,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.config import ConfigError, apply_overrides, from_dict, load_run_config, param, read_yaml
+from agents.config import ConfigError, load_run_config, param
 from agents.experiments.free_kick_validation import (
     VALIDATION_EPISODES,
     RunValidation,
@@ -48,9 +47,10 @@ from agents.experiments.free_kick_validation import (
     validate_run,
     validations_from_history,
 )
+from agents.experiments.jobs import check_jobs, train_job, train_run
+from agents.experiments.protocol import add_common_arguments, check_ranges, default_config_path, load_experiment_config
 from agents.runner import Runner
-from agents.sweep import BACKENDS, run_jobs
-from agents.trainer import Trainer
+from agents.sweep import run_jobs
 
 APPROACHES = ("il", "jal")
 DEFAULT_CONFIG = Path("configs/free_kick/reproduce_ddpg.yaml")
@@ -76,23 +76,25 @@ class ReproduceConfig:
     return_window: int = param(200, low=1)  # episodes averaged per point of the training-return curve
     run_overrides: list[str] = field(default_factory=list)  # --set overrides for every run config
 
+    def validated(self, source: str = "<config>") -> ReproduceConfig:
+        """This config checked: a ConfigError (a ValueError) naming the key and the value otherwise."""
+        check_ranges(self, source)
+        unknown = [a for a in self.approaches if a not in APPROACHES]
+        if unknown or not self.approaches:
+            raise ConfigError(
+                f"{source}: approaches: expected a non-empty list of {list(APPROACHES)}, got {self.approaches}"
+            )
+        if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
+            raise ConfigError(f"{source}: seeds: expected distinct non-negative integers, got {self.seeds}")
+        return self
 
-def load_reproduce_config(path: str | Path | None, overrides: Sequence[str] = ()) -> ReproduceConfig:
-    """The reproduce config from YAML (None: the defaults) with ``key=value`` overrides, validated."""
-    raw: dict[str, Any] = {} if path is None else read_yaml(path)
-    source = "<defaults>" if path is None else str(path)
-    if overrides:
-        raw = apply_overrides(raw, overrides)
-        source += f" (with --set {' '.join(overrides)})"
-    config = from_dict(ReproduceConfig, raw, source)
-    unknown = [a for a in config.approaches if a not in APPROACHES]
-    if unknown or not config.approaches:
-        raise ConfigError(
-            f"{source}: approaches: expected a non-empty list of {list(APPROACHES)}, got {config.approaches}"
-        )
-    if not config.seeds or len(set(config.seeds)) != len(config.seeds) or min(config.seeds) < 0:
-        raise ConfigError(f"{source}: seeds: expected distinct non-negative integers, got {config.seeds}")
-    return config
+
+def load_config(
+    path: str | Path | None = None, overrides: Sequence[str] = (), values: dict[str, Any] | None = None
+) -> ReproduceConfig:
+    """The reproduce config from YAML (None: the defaults), ``--set`` items and flag ``values``
+    (:func:`agents.experiments.protocol.load_experiment_config`), validated."""
+    return load_experiment_config(ReproduceConfig, path, overrides, values, run_key="run_overrides")
 
 
 def run_dir_of(out: Path, approach: str, seed: int) -> Path:
@@ -101,27 +103,6 @@ def run_dir_of(out: Path, approach: str, seed: int) -> Path:
 
 def _config_path(config: ReproduceConfig, approach: str) -> str:
     return config.il_config if approach == "il" else config.jal_config
-
-
-def _train_one(job: dict[str, Any]) -> dict[str, Any]:
-    """One run, new or resumed (a sweep job: plain values only). Its progress goes to ``<run_dir>.log``."""
-    started, cpu_started = time.perf_counter(), time.process_time()
-    path = Path(job["run_dir"])
-    with open(path.parent / f"{path.name}.log", "a") as log:
-        if (path / "config.yaml").exists():
-            trainer = Trainer.resume(path, episodes=job["episodes"], progress="lines", stream=log)
-        else:
-            run_config = load_run_config(job["config"], job["overrides"])
-            trainer = Trainer(run_config, path, progress="lines", stream=log)
-        before = trainer.episode
-        result = trainer.run()
-    return {
-        "run_dir": job["run_dir"],
-        "episodes": result.episodes,
-        "new": result.episodes - before,
-        "wall": time.perf_counter() - started,
-        "cpu": time.process_time() - cpu_started,  # this run's own CPU time: a shared machine's load aside
-    }
 
 
 def run_all(
@@ -141,21 +122,21 @@ def run_all(
     # Seed by seed, both approaches each: a reproduction stopped early still compares like with like.
     for seed in config.seeds:
         for approach in config.approaches:
-            config_path = _config_path(config, approach)
             run_dir = run_dir_of(out, approach, seed)
-            run_dir.parent.mkdir(parents=True, exist_ok=True)
             overrides = [
                 *config.run_overrides,
                 f"seed={seed}",
-                f"train.episodes={config.episodes}",
                 f"checkpoint.every={config.checkpoint_every}",
                 f"name=ddpg_{approach}_seed_{seed}",
             ]
-            load_run_config(config_path, overrides)  # fail early, in this process, on a bad config
-            jobs.append({
-                "label": f"{approach}/seed_{seed}", "config": config_path, "overrides": overrides,
-                "run_dir": str(run_dir), "episodes": config.episodes,
-            })  # fmt: skip
+            # Each run's progress lines go to <run_dir>.log beside it, not into this command's output.
+            jobs.append(
+                train_job(
+                    run_dir, config=_config_path(config, approach), overrides=overrides, episodes=config.episodes,
+                    log=run_dir.parent / f"{run_dir.name}.log", label=f"{approach}/seed_{seed}",
+                )
+            )  # fmt: skip
+    check_jobs(jobs)  # fail early, in this process, on a bad config or a run directory of another config
     print(f"reproduce ddpg: {len(jobs)} runs of {config.episodes} episodes, {config.jobs} at a time", file=stream)
 
     def report(index: int, job: dict[str, Any], record: dict[str, Any], seconds: float) -> None:
@@ -167,7 +148,21 @@ def run_all(
             flush=True,
         )
 
-    return run_jobs(_train_one, jobs, workers=config.jobs, on_done=report, backend=backend, address=address)
+    return run_jobs(train_run, jobs, workers=config.jobs, on_done=report, backend=backend, address=address)
+
+
+def run(
+    config: ReproduceConfig,
+    out: str | Path,
+    stream: Any = None,
+    backend: str = "local",
+    address: str | None = None,
+    plots: bool = True,
+) -> dict[str, Any]:
+    """Run (or finish) every run of ``config`` under ``out``, then :func:`summarise`; returns the results."""
+    config = config.validated()
+    run_all(config, out, stream, backend=backend, address=address)
+    return summarise(config, out, plots=plots)
 
 
 # -- the summary ------------------------------------------------------------------------------------
@@ -394,39 +389,39 @@ def plot_best_trajectory(run_dir: Path, path: Path, seed: int | None = None) -> 
 
 # -- command line -----------------------------------------------------------------------------------
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--config", default=None, help=f"reproduce config (default: {DEFAULT_CONFIG} if present, else the built-in)"
+    add_common_arguments(
+        parser,
+        out="runs/reproduce_ddpg",
+        config_help=f"the reproduce config (default: {DEFAULT_CONFIG} if present, else the built-in)",
+        config_aliases=("--config",),
     )
-    parser.add_argument("--out", default="runs/reproduce_ddpg", help="output directory (default runs/reproduce_ddpg)")
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a reproduce config key, e.g. episodes=400000 or seeds=[0,1]")  # fmt: skip
-    parser.add_argument("--workers", type=int, default=None, help="runs in parallel (default: the config's jobs)")
-    parser.add_argument("--full", action="store_true", help="the paper's budget: 400000 episodes per run, 10 seeds")
+    parser.add_argument("--workers", type=int, default=None, help="runs in parallel (key jobs; default: the config's)")
+    parser.add_argument(
+        "--full",
+        action="store_true",
+        help="the paper's budget: 400000 episodes per run, 10 seeds (keys episodes, seeds)",
+    )
     parser.add_argument("--summarise-only", action="store_true", help="only rebuild the table and plots from OUT")
-    parser.add_argument(
-        "--backend", choices=BACKENDS, default="local", help="local process pool, or a Ray task per run"
-    )
-    parser.add_argument(
-        "--address", help="Ray cluster address for --backend ray (default: $RAY_ADDRESS or a local Ray)"
-    )
     parser.add_argument("--no-plots", action="store_true", help="write results.json and table.md only")
+
+
+def config_from_args(args: argparse.Namespace) -> ReproduceConfig:
+    """The reproduce config the command line asks for: the file, then ``--set``, then the named flags."""
+    path = args.reproduce_config if args.reproduce_config is not None else default_config_path(DEFAULT_CONFIG)
+    values: dict[str, Any] = {"jobs": args.workers}
+    if args.full:
+        values.update(episodes=400_000, seeds=list(range(10)))
+    return load_config(path, args.overrides, values)
 
 
 def run_from_args(args: argparse.Namespace, stream: Any = None) -> int:
     stream = stream or sys.stdout
-    path = args.config
-    if path is None and DEFAULT_CONFIG.exists():
-        path = DEFAULT_CONFIG
-    overrides = list(args.overrides)
-    if args.full:
-        overrides += ["episodes=400000", f"seeds={list(range(10))}"]
-    if args.workers is not None:
-        overrides.append(f"jobs={args.workers}")
-    config = load_reproduce_config(path, overrides)
+    config = config_from_args(args)
     out = Path(args.out)
-    if not args.summarise_only:
-        run_all(config, out, stream, backend=args.backend, address=args.address)
-    results = summarise(config, out, plots=not args.no_plots)
+    if args.summarise_only:
+        results = summarise(config, out, plots=not args.no_plots)
+    else:
+        results = run(config, out, stream, backend=args.backend, address=args.address, plots=not args.no_plots)
     print(format_table(results), file=stream)
     print(f"results in {out}/ (results.json, table.md{', figures' if not args.no_plots else ''})", file=stream)
     return 0

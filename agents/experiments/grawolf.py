@@ -31,6 +31,7 @@ reported for a matchup is the attacker's expected discounted reward (gamma 0.8 p
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import time
@@ -41,33 +42,42 @@ from typing import Any
 
 import numpy as np
 
-from agents.config import apply_overrides, dump_yaml, load_run_config, run_config_from_dict, to_dict
+from agents.config import ConfigError, apply_overrides, dump_yaml, load_run_config, param, run_config_from_dict, to_dict
 from agents.evaluation import challenge, evaluate, policy_config, random_like, scripted_like
-from agents.sweep import BACKENDS, print_progress, run_jobs
-from agents.trainer import Trainer
+from agents.experiments.jobs import check_jobs, train_job, train_run
+from agents.experiments.protocol import add_common_arguments, check_ranges, default_config_path, load_experiment_config
+from agents.sweep import print_progress, run_jobs
 
 VARIANTS = ("wolf", "slow", "fast")
 SIDES = ("attacker", "defender")
 EVAL_SEED = 2_000_000  # every evaluation plays the same 1000 episodes (common random numbers)
+FREEZE_FRACTIONS = (0.75, 0.875, 1.0)  # the paper's freeze points, 3000, 3500 and 4000 of 4000 trials
+DEFAULT_CONFIG = Path("configs/reach_circle/reproduce_grawolf.yaml")
 
 # The paper's own statements (figures 2 and 3 are bar charts without printed values; see docs/results).
 PAPER_WIN_RATE_SHARE = {"attacker": 0.923, "defender": 0.842}
 
 
 @dataclass
-class Protocol:
-    """The protocol's sizes; the defaults are the paper's."""
+class ReproduceConfig:
+    """What ``marl reproduce grawolf`` runs: the keys of ``configs/reach_circle/reproduce_grawolf.yaml``.
 
-    variants: tuple[str, ...] = VARIANTS
-    seeds: int = 9
-    episodes: int = 4000
-    freeze_at: tuple[int, ...] = (3000, 3500, 4000)
-    challenger_episodes: int = 4000
-    eval_episodes: int = 1000
+    The defaults are the paper's protocol (and that file's values). Build one with :func:`load_config`
+    (YAML, ``--set``, flags; strictly checked) or in Python, then :meth:`validated`.
+    """
+
+    variants: tuple[str, ...] = VARIANTS  # GraWoLF variants trained in self-play: wolf, slow, fast
+    seeds: int = param(9, low=1)  # repetitions per variant, seeds 0..N-1
+    episodes: int = param(4000, low=1)  # self-play trials per run
+    # Trials at which both sides are frozen for the challengers; None: 75 %, 87.5 % and 100 % of
+    # episodes (the paper's 3000, 3500 and 4000 of 4000), so a smaller budget keeps the same shape.
+    freeze_at: tuple[int, ...] | None = None
+    challenger_episodes: int = param(4000, low=1)  # a challenger's training trials
+    eval_episodes: int = param(1000, low=1)  # trials per evaluation (every matchup plays the same ones)
     challenger_variant: str = "wolf"  # the challengers' GraWoLF variant, or "same" as the frozen policy's
     config: str | None = None  # base run config (None: the embedded GraWoLF default)
-    overrides: tuple[str, ...] = ()  # --set items applied to the base config
-    workers: int | None = None
+    overrides: tuple[str, ...] = ()  # --set items applied to the base run config
+    workers: int | None = None  # runs in parallel (None: every core)
 
     @property
     def suffix(self) -> str:
@@ -75,39 +85,51 @@ class Protocol:
         challengers, so that the two designs' tables and figures can sit side by side in one ``OUT``."""
         return "" if self.challenger_variant == "wolf" else f"_challengers_{self.challenger_variant}"
 
-    def validate(self) -> None:
-        for v in self.variants:
-            if v not in VARIANTS:
-                raise ValueError(f"variant {v!r}: expected one of {VARIANTS}")
-        for name in ("seeds", "episodes", "challenger_episodes", "eval_episodes"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+    def validated(self, source: str = "<config>") -> ReproduceConfig:
+        """This config checked, with ``freeze_at`` resolved; a ConfigError (a ValueError) naming the key
+        and the value otherwise."""
+        check_ranges(self, source)
+        variants = tuple(self.variants)
+        if not variants or any(v not in VARIANTS for v in variants) or len(set(variants)) != len(variants):
+            raise ConfigError(
+                f"{source}: variants: expected distinct values of {list(VARIANTS)}, at least one, got {list(variants)}"
+            )
         if self.challenger_variant not in (*VARIANTS, "same"):
-            raise ValueError(f"challenger_variant {self.challenger_variant!r}: expected one of {(*VARIANTS, 'same')}")
-        bad = [f for f in self.freeze_at if not 1 <= f <= self.episodes]
-        if bad or not self.freeze_at:
-            raise ValueError(f"freeze points {list(self.freeze_at)} must lie in 1..{self.episodes}")
+            raise ConfigError(
+                f"{source}: challenger_variant: expected one of {[*VARIANTS, 'same']}, got {self.challenger_variant!r}"
+            )
+        if self.workers is not None and (isinstance(self.workers, bool) or self.workers < 1):
+            raise ConfigError(f"{source}: workers: expected an integer >= 1 or null (every core), got {self.workers!r}")
+        freeze = self.freeze_at
+        if freeze is None:
+            freeze = sorted({max(1, round(self.episodes * f)) for f in FREEZE_FRACTIONS})
+        freeze = tuple(freeze)
+        if not freeze or any(not 1 <= f <= self.episodes for f in freeze):
+            raise ConfigError(
+                f"{source}: freeze_at: expected trials in 1..{self.episodes} (episodes), at least one, "
+                f"got {list(freeze)}"
+            )
+        return dataclasses.replace(self, variants=variants, freeze_at=freeze, overrides=tuple(self.overrides))
+
+
+def load_config(
+    path: str | Path | None = None, overrides: Sequence[str] = (), values: dict[str, Any] | None = None
+) -> ReproduceConfig:
+    """The reproduce config from YAML (None: the paper's defaults), ``--set`` items and flag ``values``
+    (:func:`agents.experiments.protocol.load_experiment_config`), validated."""
+    return load_experiment_config(ReproduceConfig, path, overrides, values, run_key="overrides")
 
 
 # -- jobs (module level, so that worker processes can unpickle them) --------------------------------
-def _base_config(protocol: Protocol) -> dict[str, Any]:
+def _base_config(protocol: ReproduceConfig) -> dict[str, Any]:
     config = load_run_config(protocol.config, protocol.overrides)
     return to_dict(config)
 
 
-def train_job(job: dict[str, Any]) -> dict[str, Any]:
-    """Self-play training of one (variant, seed); resumes an interrupted run, skips a finished one."""
-    run_dir = Path(job["run_dir"])
-    episodes = job["episodes"]
-    done_marker = run_dir / "checkpoints" / f"ep_{episodes:08d}.ckpt"
-    if not done_marker.exists():
-        if (run_dir / "config.yaml").exists():
-            trainer = Trainer.resume(run_dir, progress=False)
-        else:
-            raw = apply_overrides(job["base"], job["overrides"])
-            trainer = Trainer(run_config_from_dict(raw, f"reproduce job {job['label']}"), run_dir, progress=False)
-        if trainer.run().interrupted:
-            raise KeyboardInterrupt
+def self_play_job(job: dict[str, Any]) -> dict[str, Any]:
+    """Self-play training of one (variant, seed), the one training job of :mod:`agents.experiments.jobs`
+    (resumes an interrupted run, skips a finished one); returns the winning-rate shares of its last trial."""
+    run_dir = Path(train_run(job)["run_dir"])
     last = None
     with open(run_dir / "metrics.jsonl") as file:
         for line in file:
@@ -179,13 +201,13 @@ def _write_json(path: Path, data: Any) -> None:
 
 # -- the protocol -----------------------------------------------------------------------------------
 def run(
-    protocol: Protocol, out: str | Path, stream: Any = None, backend: str = "local", address: str | None = None
+    protocol: ReproduceConfig, out: str | Path, stream: Any = None, backend: str = "local", address: str | None = None
 ) -> dict[str, Any]:
     """Run (or finish) the whole protocol under ``out``; returns the summary.
 
     ``backend``/``address``: where the runs go (:func:`agents.sweep.run_jobs`: local cores or Ray).
     """
-    protocol.validate()
+    protocol = protocol.validated()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     base = _base_config(protocol)
@@ -193,33 +215,33 @@ def run(
     timings: dict[str, float] = {}
     seeds = range(protocol.seeds)
     common = [
-        f"train.episodes={protocol.episodes}",
         "eval.every=0",
         "train.progress=off",
         "checkpoint.keep=last",
         f"checkpoint.keep_at=[{', '.join(str(f) for f in protocol.freeze_at)}]",
     ]
     train_jobs = [
-        {
-            "label": f"train {variant} seed {seed}",
-            "variant": variant,
-            "seed": seed,
-            "run_dir": str(out / "train" / variant / f"seed{seed}"),
-            "episodes": protocol.episodes,
-            "base": base,
-            "overrides": [
+        train_job(
+            out / "train" / variant / f"seed{seed}",
+            config=base,
+            overrides=[
                 *common,
                 f"seed={seed}",
                 f"learners.*.config.variant={variant}",
                 f"name=grawolf_{variant}_seed{seed}",
             ],
-        }
+            episodes=protocol.episodes,
+            label=f"train {variant} seed {seed}",
+            variant=variant,
+            seed=seed,
+        )
         for variant in protocol.variants
         for seed in seeds
     ]
+    check_jobs(train_jobs)  # a bad base config or a run directory of another config fails before any run
     started = time.perf_counter()
     shares = run_jobs(
-        train_job, train_jobs, protocol.workers, on_done=print_progress(len(train_jobs), stream),
+        self_play_job, train_jobs, protocol.workers, on_done=print_progress(len(train_jobs), stream),
         backend=backend, address=address,
     )  # fmt: skip
     timings["self_play_s"] = time.perf_counter() - started
@@ -357,7 +379,7 @@ def _mean_std(values: Sequence[float]) -> dict[str, float]:
 
 
 def summarise(
-    protocol: Protocol,
+    protocol: ReproduceConfig,
     train_jobs: Sequence[dict[str, Any]],
     shares: Sequence[dict[str, Any]],
     second: Sequence[tuple[str, dict[str, Any]]],
@@ -534,56 +556,59 @@ def plot_summary(summary: dict[str, Any], out: Path, suffix: str = "") -> list[P
 
 
 # -- CLI --------------------------------------------------------------------------------------------
+# The named flags and the reproduce-config keys they set (the flags predate the config file).
+FLAG_KEYS = {
+    "variants": "variants",
+    "seeds": "seeds",
+    "episodes": "episodes",
+    "freeze_at": "freeze_at",
+    "challenger_episodes": "challenger_episodes",
+    "eval_episodes": "eval_episodes",
+    "challenger_variant": "challenger_variant",
+    "config": "config",
+    "workers": "workers",
+}
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", default="runs/reproduce_grawolf", help="output directory (default %(default)s)")
-    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS, help="variants to run")
-    parser.add_argument("--seeds", type=int, default=9, help="repetitions, seeds 0..N-1 (default 9)")
-    parser.add_argument("--episodes", type=int, default=4000, help="self-play trials (default 4000)")
+    add_common_arguments(
+        parser,
+        out="runs/reproduce_grawolf",
+        config_help=f"the reproduce config (default: {DEFAULT_CONFIG} if present, else the built-in paper's protocol)",
+    )
+    # Every flag below defaults to None, "not given": the reproduce config's value stands.
+    parser.add_argument("--variants", nargs="+", choices=VARIANTS, help="variants to run (key variants; default all)")
+    parser.add_argument("--seeds", type=int, help="repetitions, seeds 0..N-1 (key seeds; default 9)")
+    parser.add_argument("--episodes", type=int, help="self-play trials (key episodes; default 4000)")
     parser.add_argument(
         "--freeze-at",
         type=int,
         nargs="+",
-        default=None,
-        help="trials at which policies are frozen for challengers (default 3000 3500 4000, scaled with --episodes)",
+        help="trials at which policies are frozen for challengers (key freeze_at; default 3000 3500 4000, "
+        "scaled with --episodes)",
     )
-    parser.add_argument("--challenger-episodes", type=int, default=4000, help="challenger training trials")
-    parser.add_argument("--eval-episodes", type=int, default=1000, help="trials per evaluation (default 1000)")
+    parser.add_argument(
+        "--challenger-episodes", type=int, help="challenger training trials (key challenger_episodes; default 4000)"
+    )
+    parser.add_argument("--eval-episodes", type=int, help="trials per evaluation (key eval_episodes; default 1000)")
     parser.add_argument(
         "--challenger-variant",
         choices=(*VARIANTS, "same"),
-        default="wolf",
-        help="the challengers' GraWoLF variant (default wolf for every policy; 'same': the frozen policy's)",
+        help="the challengers' GraWoLF variant (key challenger_variant; default wolf for every policy; 'same': the "
+        "frozen policy's)",
     )
-    parser.add_argument("--config", default=None, help="base run config (default: the embedded GraWoLF config)")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a key of the base config (repeatable)",
-    )
-    parser.add_argument("--workers", type=int, default=None, help="processes (default: every core)")
-    parser.add_argument("--backend", choices=BACKENDS, default="local", help="local pool, or a Ray task per run")
-    parser.add_argument("--address", help="Ray cluster for --backend ray (default: $RAY_ADDRESS or a local Ray)")
+    parser.add_argument("--config", help="base run config (key config; default: the embedded GraWoLF config)")
+    parser.add_argument("--workers", type=int, help="processes (key workers; default: every core)")
+
+
+def config_from_args(args: argparse.Namespace) -> ReproduceConfig:
+    """The reproduce config the command line asks for: the file, then ``--set``, then the named flags."""
+    path = args.reproduce_config if args.reproduce_config is not None else default_config_path(DEFAULT_CONFIG)
+    return load_config(path, args.overrides, {key: getattr(args, flag) for flag, key in FLAG_KEYS.items()})
 
 
 def run_from_args(args: argparse.Namespace) -> int:
-    freeze = args.freeze_at
-    if freeze is None:
-        freeze = sorted({max(1, round(args.episodes * f)) for f in (0.75, 0.875, 1.0)})
-    protocol = Protocol(
-        variants=tuple(args.variants),
-        seeds=args.seeds,
-        episodes=args.episodes,
-        freeze_at=tuple(freeze),
-        challenger_episodes=args.challenger_episodes,
-        eval_episodes=args.eval_episodes,
-        challenger_variant=args.challenger_variant,
-        config=args.config,
-        overrides=tuple(args.overrides),
-        workers=args.workers,
-    )
+    protocol = config_from_args(args)
     started = time.perf_counter()
     summary = run(protocol, args.out, backend=args.backend, address=args.address)
     print(markdown_table(summary))
@@ -594,4 +619,4 @@ def run_from_args(args: argparse.Namespace) -> int:
     return 0
 
 
-__all__ = ["Protocol", "add_arguments", "run", "run_from_args", "summarise"]
+__all__ = ["DEFAULT_CONFIG", "ReproduceConfig", "add_arguments", "load_config", "run", "run_from_args", "summarise"]
