@@ -1,13 +1,25 @@
 """`marl reproduce ddpg` end to end on a tiny budget: runs, resume, table, curves and trajectory plots."""
 
+import dataclasses
 import json
 
+import numpy as np
 import pytest
 
 from agents.cli import main
-from agents.config import ConfigError
-from agents.experiments.ddpg import PAPER, best_run, load_config
-from agents.experiments.free_kick_validation import RunValidation
+from agents.config import ConfigError, load_run_config
+from agents.experiments.ddpg import (
+    PAPER,
+    PRESETS,
+    add_arguments,
+    best_run,
+    config_from_args,
+    format_table,
+    load_config,
+    milestone_cell,
+    summarise_approach,
+)
+from agents.experiments.free_kick_validation import RunValidation, Validation, first_reaching
 
 TINY = [
     "seeds=[0,1]",
@@ -67,3 +79,96 @@ def test_reproduce_config_errors_name_the_key():
         load_config(None, ["episodes=0"])
     with pytest.raises(ConfigError, match="unknown key"):
         load_config(None, ["budget=5"])
+    with pytest.raises(ConfigError, match=r"unknown key 'budget'.*'episodes'.*'learners'"):
+        load_config(None, ["budget.more=5"])  # neither a reproduce key nor a run-config one
+    # A run-config key goes to run_overrides, after the file's own.
+    config = load_config(None, ["run_overrides=[eval.episodes=2]", "train.progress=off", "episodes=9"])
+    assert config.run_overrides == ["eval.episodes=2", "train.progress=off"] and config.episodes == 9
+
+
+def _parse(argv):
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    return parser.parse_args(argv)
+
+
+def test_the_approach_flag_picks_the_efficient_configs_with_or_without_their_file(tmp_path, monkeypatch):
+    paper, efficient = config_from_args(_parse([])), config_from_args(_parse(["--approach", "efficient"]))
+    assert paper.jal_config == "configs/free_kick/ddpg_jal.yaml" and paper.jobs == 2  # the file's jobs
+    assert efficient.il_config == "configs/free_kick/ddpg_il_efficient.yaml"
+    assert efficient.jal_config == "configs/free_kick/ddpg_jal_efficient.yaml"
+    assert (efficient.seeds, efficient.episodes) == (list(range(10)), 50_000)
+    # Flags are the keys' short spellings and win over --set: --workers is jobs, --full the paper's budget.
+    args = _parse(["--approach", "efficient", "--set", "jobs=3", "--workers", "4", "--full"])
+    assert (config_from_args(args).jobs, config_from_args(args).episodes) == (4, 400_000)
+    assert config_from_args(_parse(["--config", "configs/free_kick/reproduce_ddpg_efficient.yaml"])) == efficient
+    # Outside a clone (no configs/ here) the built-in keys stand in for the file.
+    monkeypatch.chdir(tmp_path)
+    built_in = config_from_args(_parse(["--approach", "efficient"]))
+    assert built_in.jal_config == efficient.jal_config and built_in.jobs == 1  # the dataclass's default
+    assert PRESETS["efficient"].out == "runs/reproduce_ddpg_efficient"
+
+
+# -- the summary table's milestones, on synthetic validation histories ----------------------------------
+def _history(rates, every=200):
+    return [Validation((k + 1) * every, 50, rate) for k, rate in enumerate(rates)]
+
+
+def test_milestones_median_range_and_not_reached():
+    histories = {
+        0: _history([0.0, 0.1, 0.6, 1.0, 1.0]),  # first goal 400, 0.5 at 600, perfect at 800
+        1: _history([0.0, 0.0, 0.02, 0.5, 0.9]),  # first goal 600, 0.5 at 800, never perfect
+        2: _history([0.0, 0.04, 0.0, 0.0, 0.0]),  # one goal at 400, then none
+        3: _history([0.0, 0.0, 0.0, 0.0, 0.0]),  # no goal at all
+    }
+    summary = summarise_approach(histories, episodes={seed: 1000 for seed in histories})
+    assert summary.first_goal_episodes == [400, 600, 400, None]
+    assert summary.half_goal_rate_episodes == [600, 800, None, None]
+    assert summary.perfect_episodes == [800, None, None, None] and summary.successes == 1
+    assert summary.final_goal_rate_mean == pytest.approx(np.mean([1.0, 0.9, 0.0, 0.0]))
+    assert summary.final_goal_rate_std == pytest.approx(np.std([1.0, 0.9, 0.0, 0.0]))
+    assert milestone_cell(summary.first_goal_episodes) == "400 (400-600); not reached (1 of 4)"
+    assert milestone_cell(summary.half_goal_rate_episodes) == "700 (600-800); not reached (2 of 4)"
+    assert milestone_cell(summary.perfect_episodes) == "800; not reached (3 of 4)"
+    assert milestone_cell([None, None]) == "not reached (2 of 2)"
+    assert milestone_cell([1200, 200, 400]) == "400 (200-1200)"  # all reached: no "not reached"
+    assert milestone_cell([]) == "-"
+
+    table = format_table({"approaches": {"jal": dataclasses.asdict(summary)}})
+    row = next(line for line in table.splitlines() if line.startswith("| JAL |"))
+    assert row == (
+        "| JAL | 4 x 1000 | 1/4 | 400 (400-600); not reached (1 of 4) | 700 (600-800); not reached (2 of 4) "
+        "| 800; not reached (3 of 4) | 0.47 ± 0.48 | - | - |"
+    )
+    paper = next(line for line in table.splitlines() if line.startswith("| JAL, paper |"))
+    assert "| 6/10 |" in paper and "about 300K" in paper
+    assert "goal rate ≥ 0.5" in table.splitlines()[0]
+
+
+def test_first_reaching_takes_a_goal_rate_in_the_unit_interval():
+    history = _history([0.0, 0.5, 1.0])
+    assert first_reaching(history, 0.5) == 400 and first_reaching(history, 1.0) == 600
+    assert first_reaching(history[:1], 0.5) is None
+    with pytest.raises(ValueError, match=r"goal_rate: expected a number in \(0, 1\], got 0"):
+        first_reaching(history, 0)
+    with pytest.raises(ValueError, match="goal_rate"):
+        first_reaching(history, 1.5)
+    with pytest.raises(ValueError, match="histories"):
+        summarise_approach({})
+
+
+def test_reproduce_ddpg_efficient_end_to_end_on_a_tiny_budget(tmp_path, capsys):
+    out = tmp_path / "efficient"
+    sets = [arg for item in ["seeds=[0]", *TINY[1:]] for arg in ("--set", item)]
+    assert main(["reproduce", "ddpg", "--approach", "efficient", "--out", str(out), "--no-plots", *sets]) == 0
+    printed = capsys.readouterr().out
+    assert "| IL | 1 x 4 | 0/1 | not reached (1 of 1) | not reached (1 of 1) | not reached (1 of 1) |" in printed
+    assert "| JAL, paper | 10 x 400000 | 6/10 |" in printed
+    results = json.loads((out / "results.json").read_text())
+    assert results["config"]["jal_config"] == "configs/free_kick/ddpg_jal_efficient.yaml"
+    assert results["approaches"]["jal"]["perfect_episodes"] == [None]
+    assert (out / "results.md").read_text() == (out / "table.md").read_text()
+    recorded = load_run_config(out / "jal" / "seed_0" / "config.yaml")
+    assert recorded.learners["team"].config.n_step == 3  # the efficient config ran, not the paper's

@@ -1,25 +1,32 @@
 """``marl reproduce ddpg``: the free-kick paper's IL and JAL experiment, on a budget set in a config.
 
 For each approach (``il``, ``jal``) and each seed, one training run of the approach's config
-(``configs/free_kick/ddpg_il.yaml``, ``ddpg_jal.yaml``) with the run seed set to that seed, the budget
-set to ``episodes`` and the paper's validation in the trainer's eval schedule (every 200 episodes, 50
-seeded episodes, exploration off). Runs go to ``OUT/<approach>/seed_<k>/`` as ordinary run directories;
-a run that is already there is resumed from its newest checkpoint (so a larger budget extends it), and a
-finished one is left alone. Then :func:`summarise` writes into ``OUT``:
+(``configs/free_kick/ddpg_il.yaml``, ``ddpg_jal.yaml``; with ``--approach efficient`` their
+``_efficient`` versions) with the run seed set to that seed, the budget set to ``episodes`` and the
+paper's validation in the trainer's eval schedule (every 200 episodes, 50 seeded episodes, exploration
+off). Runs go to ``OUT/<approach>/seed_<k>/`` as ordinary run directories; a run that is already there
+is resumed from its newest checkpoint (so a larger budget extends it), a finished one is left alone, and
+one trained with another config is refused. Then :func:`summarise` writes into ``OUT``:
 
 - ``results.json``: every run's validation history and verdict (success, convergence episode, final and
-  best goal rate), and per approach the success count, mean convergence episode and final goal rates;
-- ``table.md``: the success-rate table beside the paper's numbers;
+  best goal rate), and per approach the success count, the episodes to each milestone and the final goal
+  rates;
+- ``results.md`` (also written as ``table.md``): per approach the runs reaching a perfect validation,
+  the episodes to the first validation goal, to a validation goal rate of 0.5 and to the first perfect
+  validation (median and range over seeds, and how many did not get there), the final goal rate, beside
+  the paper's numbers;
 - ``goal_rate.png``: validation goal rate against training episodes (mean and spread over seeds, and
   every seed thinly);
 - ``training_return.png``: training return per episode (smoothed; mean and spread over seeds);
 - ``trajectory_il.png``, ``trajectory_jal.png``: one validation episode of the best run of each approach,
   like the paper's figures 3b and 4b.
 
-The paper's budget is 400 000 episodes a run, 10 runs each (``--full``): 25-28 core-hours at the
-measured 80-90 training episodes per core-second, a job for a cluster. The default config
-(``configs/free_kick/reproduce_ddpg.yaml``: 10 seeds x 50 000 episodes, 2 runs at a time) is sized for
-about 2 hours on this 2-core machine; ``docs/results/ddpg.md`` shows what such budgets give.
+The config's keys (``configs/free_kick/reproduce_ddpg.yaml``, or ``reproduce_ddpg_efficient.yaml`` with
+``--approach efficient``) are set with ``--set KEY=VALUE``. The paper's budget is 400 000 episodes a
+run, 10 runs each (``--full``): 25-28 core-hours at the measured 80-90 training episodes per
+core-second, a job for a cluster (``--backend ray``). The default config (10 seeds x 50 000 episodes, 2
+runs at a time) is sized for about 2 hours on this 2-core machine; ``docs/results/ddpg.md`` shows what
+such budgets give.
 """
 
 from __future__ import annotations
@@ -29,7 +36,7 @@ import json
 import math
 import os
 import sys
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,6 +49,7 @@ from agents.experiments.free_kick_validation import (
     RunValidation,
     Validation,
     checkpoint_episode,
+    first_reaching,
     judge_run,
     read_history,
     validate_run,
@@ -55,10 +63,41 @@ from agents.sweep import run_jobs
 APPROACHES = ("il", "jal")
 DEFAULT_CONFIG = Path("configs/free_kick/reproduce_ddpg.yaml")
 
+
+@dataclass(frozen=True)
+class Preset:
+    """What ``--approach NAME`` selects: the reproduce config file, the built-in keys used when that file
+    is not there (beside the dataclass's defaults), and the default output directory."""
+
+    config_file: Path
+    built_in: dict[str, Any]
+    out: str
+
+
+# The run configs each approach trains: the paper's (Table 1), or the same with the options that found
+# the first goals on a budget (docs/results/ddpg_efficient.md: n-step returns, prioritized replay,
+# several updates per episode, inverting gradients).
+PRESETS = {
+    "paper": Preset(DEFAULT_CONFIG, {}, "runs/reproduce_ddpg"),
+    "efficient": Preset(
+        Path("configs/free_kick/reproduce_ddpg_efficient.yaml"),
+        {
+            "il_config": "configs/free_kick/ddpg_il_efficient.yaml",
+            "jal_config": "configs/free_kick/ddpg_jal_efficient.yaml",
+        },
+        "runs/reproduce_ddpg_efficient",
+    ),
+}
+
 # What the paper reports (Section 2.2), for the table and the docs.
 PAPER = {
-    "il": {"runs": 10, "successes": 2, "convergence": "about 200K", "finals": "8 runs: zero goals at every validation"},
-    "jal": {"runs": 10, "successes": 6, "convergence": "about 300K", "finals": "two ended at 0.52 and 0.78, two at 0"},
+    "il": {"runs": 10, "successes": 2, "convergence": "about 200K", "finals": "the other 8 scored at no validation"},
+    "jal": {
+        "runs": 10,
+        "successes": 6,
+        "convergence": "about 300K",
+        "finals": "of the other 4, two ended at 0.52 and 0.78, two at 0",
+    },
 }
 
 
@@ -90,11 +129,15 @@ class ReproduceConfig:
 
 
 def load_config(
-    path: str | Path | None = None, overrides: Sequence[str] = (), values: dict[str, Any] | None = None
+    path: str | Path | None = None,
+    overrides: Sequence[str] = (),
+    values: dict[str, Any] | None = None,
+    defaults: dict[str, Any] | None = None,
 ) -> ReproduceConfig:
-    """The reproduce config from YAML (None: the defaults), ``--set`` items and flag ``values``
+    """The reproduce config from YAML (None: the dataclass's defaults updated by ``defaults``, e.g. a
+    :data:`PRESETS` entry's ``built_in``), ``--set`` items and flag ``values``
     (:func:`agents.experiments.protocol.load_experiment_config`), validated."""
-    return load_experiment_config(ReproduceConfig, path, overrides, values, run_key="run_overrides")
+    return load_experiment_config(ReproduceConfig, path, overrides, values, run_key="run_overrides", defaults=defaults)
 
 
 def run_dir_of(out: Path, approach: str, seed: int) -> Path:
@@ -166,18 +209,84 @@ def run(
 
 
 # -- the summary ------------------------------------------------------------------------------------
+HALF = 0.5  # the middle milestone of the table: the first validation in which half the episodes scored
+
+
 @dataclass
 class ApproachSummary:
+    """One approach's runs, judged by the paper's validation protocol; the lists are per run, seed order."""
+
     runs: int
-    successes: int
-    convergence_episodes: list[int]
-    mean_convergence_episode: float | None
+    successes: int  # runs with a perfect validation (goal rate 1.0)
+    convergence_episodes: list[int]  # the first perfect validation of each run that had one
+    mean_convergence_episode: float | None  # their mean (the paper reports a mean)
     final_goal_rates: list[float]
     best_goal_rates: list[float]
-    first_goal_episodes: list[int | None]
-    episodes: list[int]
+    first_goal_episodes: list[int | None]  # the first validation with any goal (None: none scored)
+    episodes: list[int]  # each run's budget (train.episodes of its config.yaml)
     final_team_returns: list[float]  # each final policy's mean team return over 50 validation episodes
     final_outcomes: dict[str, int]  # their outcomes, summed over the runs
+    seeds: list[int] = field(default_factory=list)
+    half_goal_rate_episodes: list[int | None] = field(default_factory=list)  # first validation goal rate >= 0.5
+    perfect_episodes: list[int | None] = field(default_factory=list)  # first perfect validation (None: none)
+    final_goal_rate_mean: float = 0.0  # over the runs (numpy's std, ddof=0)
+    final_goal_rate_std: float = 0.0
+
+
+def summarise_approach(
+    histories: Mapping[int, Sequence[Validation]],
+    episodes: Mapping[int, int] | None = None,
+    team: Mapping[int, Validation] | None = None,
+) -> ApproachSummary:
+    """An approach's summary from each seed's validations in training order (pure: nothing is read).
+
+    ``episodes``: each seed's budget (default: its last validation's episode); ``team``: each seed's final
+    policy validated on the team reward (default: none, and the table says so).
+    """
+    if not histories:
+        raise ValueError("histories: expected the validations of at least one run, got none")
+    seeds = list(histories)
+    verdicts = {seed: judge_run(histories[seed]) for seed in seeds}
+    converged = [v.convergence_episode for v in verdicts.values() if v.convergence_episode is not None]
+    finals = np.array([v.final_goal_rate for v in verdicts.values()], dtype=np.float64)
+    team = team or {}
+    return ApproachSummary(
+        runs=len(seeds),
+        successes=sum(v.success for v in verdicts.values()),
+        convergence_episodes=converged,
+        mean_convergence_episode=float(np.mean(converged)) if converged else None,
+        final_goal_rates=[float(x) for x in finals],
+        best_goal_rates=[v.best_goal_rate for v in verdicts.values()],
+        first_goal_episodes=[v.first_goal_episode for v in verdicts.values()],
+        episodes=[(episodes or {}).get(seed, verdicts[seed].last_episode) for seed in seeds],
+        final_team_returns=[team[seed].mean_return for seed in seeds if seed in team],
+        final_outcomes=_total_outcomes(team[seed] for seed in seeds if seed in team),
+        seeds=seeds,
+        half_goal_rate_episodes=[first_reaching(histories[seed], HALF) for seed in seeds],
+        perfect_episodes=[v.convergence_episode for v in verdicts.values()],
+        final_goal_rate_mean=float(finals.mean()),
+        final_goal_rate_std=float(finals.std()),
+    )
+
+
+def milestone_cell(episodes: Sequence[int | None]) -> str:
+    """A table cell for the training episodes at which each run first reached a milestone (None: never).
+
+    The median over the runs that reached it, its range when more than one did, and how many did not:
+    ``"9800 (4200-12000); not reached (3 of 10)"``, or ``"not reached (10 of 10)"``.
+    """
+    n = len(episodes)
+    if n == 0:
+        return "-"
+    reached = sorted(e for e in episodes if e is not None)
+    if not reached:
+        return f"not reached ({n} of {n})"
+    text = f"{float(np.median(reached)):.0f}"
+    if len(reached) > 1:
+        text += f" ({reached[0]}-{reached[-1]})"
+    if len(reached) < n:
+        text += f"; not reached ({n - len(reached)} of {n})"
+    return text
 
 
 def _total_outcomes(validations: Iterable[Validation]) -> dict[str, int]:
@@ -200,7 +309,8 @@ def _train_returns(rows: list[dict[str, Any]], approach: str) -> tuple[np.ndarra
 
 
 def summarise(config: ReproduceConfig, out: str | Path, plots: bool = True) -> dict[str, Any]:
-    """Read every run under ``out``; write results.json, table.md and (``plots``) the figures."""
+    """Read every run under ``out``; write results.json, results.md (also as table.md) and (``plots``) the
+    figures."""
     out = Path(out)
     results: dict[str, Any] = {"config": asdict(config), "approaches": {}, "runs": {}}
     histories: dict[str, dict[int, list[Validation]]] = {}
@@ -231,26 +341,20 @@ def summarise(config: ReproduceConfig, out: str | Path, plots: bool = True) -> d
         found = verdicts[approach]
         if not found:
             continue
-        converged = [v.convergence_episode for v in found.values() if v.convergence_episode is not None]
-        summary = ApproachSummary(
-            runs=len(found),
-            successes=sum(v.success for v in found.values()),
-            convergence_episodes=converged,
-            mean_convergence_episode=float(np.mean(converged)) if converged else None,
-            final_goal_rates=[v.final_goal_rate for v in found.values()],
-            best_goal_rates=[v.best_goal_rate for v in found.values()],
-            first_goal_episodes=[v.first_goal_episode for v in found.values()],
+        summary = summarise_approach(
+            histories[approach],
             # The table's "runs x episodes" label: each run's own budget from its config.yaml, not its last
             # validation's episode (a 300-episode run validated every 200 last validated at 200).
-            episodes=[
-                load_run_config(run_dir_of(out, approach, seed) / "config.yaml").train.episodes for seed in found
-            ],
-            final_team_returns=[team_returns[approach][seed].mean_return for seed in found],
-            final_outcomes=_total_outcomes(team_returns[approach][seed] for seed in found),
+            episodes={
+                seed: load_run_config(run_dir_of(out, approach, seed) / "config.yaml").train.episodes for seed in found
+            },
+            team=team_returns[approach],
         )
         results["approaches"][approach] = asdict(summary)
     (out / "results.json").write_text(json.dumps(results, indent=1))
-    (out / "table.md").write_text(format_table(results))
+    table = format_table(results)
+    (out / "results.md").write_text(table)
+    (out / "table.md").write_text(table)  # the name earlier versions wrote, for scripts that read it
     if plots:
         _plot_goal_rates(histories, out / "goal_rate.png")
         _plot_returns(returns, config.return_window, out / "training_return.png")
@@ -279,24 +383,37 @@ def best_run(verdicts: dict[int, RunValidation], team: dict[int, Validation] | N
 
 
 def format_table(results: dict[str, Any]) -> str:
-    """The success-rate table (Markdown), measured beside the paper."""
+    """The summary table (Markdown): per approach our runs, and beneath them the paper's numbers."""
     lines = [
-        "| approach | runs x episodes | perfect validation (goal rate 1.0) | mean convergence episode "
-        "| final goal rates | final policies' team return (50 episodes) | their outcomes | paper (10 x 400 000) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| approach | runs x episodes | perfect validation (goal rate 1.0) | episodes to the first validation goal "
+        "| to a validation goal rate ≥ 0.5 | to the first perfect validation | final goal rate "
+        "| final policies' team return (50 episodes) | their outcomes |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for approach, s in results["approaches"].items():
         paper = PAPER[approach]
-        conv = f"{s['mean_convergence_episode']:.0f}" if s["mean_convergence_episode"] is not None else "-"
-        finals = ", ".join(f"{x:.2f}" for x in s["final_goal_rates"])
         team = np.array(s["final_team_returns"])
-        outcomes = ", ".join(f"{k} {v}" for k, v in s["final_outcomes"].items())
+        returns = f"{team.mean():.2f} ± {team.std():.2f}" if team.size else "-"
+        outcomes = ", ".join(f"{k} {v}" for k, v in s["final_outcomes"].items()) or "-"
         episodes = "/".join(map(str, sorted(set(s["episodes"]))))
         lines.append(
-            f"| {approach.upper()} | {s['runs']} x {episodes} | {s['successes']}/{s['runs']} | {conv} | {finals} "
-            f"| {team.mean():.2f} ± {team.std():.2f} | {outcomes} | {paper['successes']}/{paper['runs']} perfect, "
-            f"converged after {paper['convergence']} episodes; {paper['finals']} |"
+            f"| {approach.upper()} | {s['runs']} x {episodes} | {s['successes']}/{s['runs']} "
+            f"| {milestone_cell(s['first_goal_episodes'])} | {milestone_cell(s['half_goal_rate_episodes'])} "
+            f"| {milestone_cell(s['perfect_episodes'])} "
+            f"| {s['final_goal_rate_mean']:.2f} ± {s['final_goal_rate_std']:.2f} | {returns} | {outcomes} |"
         )
+        lines.append(
+            f"| {approach.upper()}, paper | {paper['runs']} x 400000 | {paper['successes']}/{paper['runs']} "
+            f"| not reported | not reported | {paper['convergence']} (mean) | {paper['finals']} "
+            "| not reported | not reported |"
+        )
+    lines += [
+        "",
+        "Episodes: the training episodes before the first validation (exploration off; the paper validates on "
+        "50 seeded episodes every 200) that reached the milestone: the median over the runs that reached it, "
+        "its range, and how many did not. Final goal rate: the last validation's, mean ± standard deviation "
+        "over the runs. Team return: each run's final policy replayed on the team reward.",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -391,9 +508,19 @@ def plot_best_trajectory(run_dir: Path, path: Path, seed: int | None = None) -> 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_common_arguments(
         parser,
-        out="runs/reproduce_ddpg",
-        config_help=f"the reproduce config (default: {DEFAULT_CONFIG} if present, else the built-in)",
+        out=None,
+        out_help="output directory (default runs/reproduce_ddpg; runs/reproduce_ddpg_efficient with "
+        "--approach efficient)",
+        config_help="the reproduce config (default: the --approach's, configs/free_kick/reproduce_ddpg.yaml or "
+        "reproduce_ddpg_efficient.yaml, if present, else its built-in)",
         config_aliases=("--config",),
+    )
+    parser.add_argument(
+        "--approach",
+        choices=tuple(PRESETS),
+        default="paper",
+        help="which run configs: the paper's (ddpg_il.yaml, ddpg_jal.yaml; default) or the efficient ones "
+        "(ddpg_il_efficient.yaml, ddpg_jal_efficient.yaml); it picks the default reproduce config and --out",
     )
     parser.add_argument("--workers", type=int, default=None, help="runs in parallel (key jobs; default: the config's)")
     parser.add_argument(
@@ -402,28 +529,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the paper's budget: 400000 episodes per run, 10 seeds (keys episodes, seeds)",
     )
     parser.add_argument("--summarise-only", action="store_true", help="only rebuild the table and plots from OUT")
-    parser.add_argument("--no-plots", action="store_true", help="write results.json and table.md only")
+    parser.add_argument("--no-plots", action="store_true", help="write results.json and results.md only")
 
 
 def config_from_args(args: argparse.Namespace) -> ReproduceConfig:
-    """The reproduce config the command line asks for: the file, then ``--set``, then the named flags."""
-    path = args.reproduce_config if args.reproduce_config is not None else default_config_path(DEFAULT_CONFIG)
+    """The reproduce config the command line asks for: the file (the ``--approach``'s by default, else its
+    built-in keys), then ``--set``, then the named flags."""
+    preset = PRESETS[args.approach]
+    path = args.reproduce_config if args.reproduce_config is not None else default_config_path(preset.config_file)
     values: dict[str, Any] = {"jobs": args.workers}
     if args.full:
         values.update(episodes=400_000, seeds=list(range(10)))
-    return load_config(path, args.overrides, values)
+    return load_config(path, args.overrides, values, defaults=preset.built_in)
 
 
 def run_from_args(args: argparse.Namespace, stream: Any = None) -> int:
     stream = stream or sys.stdout
     config = config_from_args(args)
-    out = Path(args.out)
+    out = Path(args.out if args.out is not None else PRESETS[args.approach].out)
     if args.summarise_only:
         results = summarise(config, out, plots=not args.no_plots)
     else:
         results = run(config, out, stream, backend=args.backend, address=args.address, plots=not args.no_plots)
     print(format_table(results), file=stream)
-    print(f"results in {out}/ (results.json, table.md{', figures' if not args.no_plots else ''})", file=stream)
+    print(f"results in {out}/ (results.json, results.md{', figures' if not args.no_plots else ''})", file=stream)
     return 0
 
 

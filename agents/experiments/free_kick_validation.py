@@ -70,12 +70,29 @@ def read_history(run_dir: str | Path) -> list[dict[str, Any]]:
     return read_metrics(run_dir)
 
 
-def convergence_episode(validations: Sequence[Validation]) -> int | None:
-    """The training episode of the first perfect validation (goal rate 1.0), or None."""
+def first_reaching(validations: Sequence[Validation], goal_rate: float) -> int | None:
+    """The training episode of the first validation whose goal rate is at least ``goal_rate``, or None.
+
+    ``goal_rate`` is in (0, 1]: 1.0 is the first perfect validation (the convergence episode), 0.5 the
+    first in which half the episodes scored. For the first validation with any goal see
+    :func:`first_goal`.
+    """
+    if isinstance(goal_rate, bool) or not isinstance(goal_rate, int | float) or not 0 < goal_rate <= 1:
+        raise ValueError(f"goal_rate: expected a number in (0, 1], got {goal_rate!r}")
     for validation in validations:
-        if validation.goal_rate >= PERFECT:
+        if validation.goal_rate >= goal_rate:
             return validation.episode
     return None
+
+
+def first_goal(validations: Sequence[Validation]) -> int | None:
+    """The training episode of the first validation with any goal, or None."""
+    return next((v.episode for v in validations if v.goal_rate > 0), None)
+
+
+def convergence_episode(validations: Sequence[Validation]) -> int | None:
+    """The training episode of the first perfect validation (goal rate 1.0), or None."""
+    return first_reaching(validations, PERFECT)
 
 
 @dataclass(frozen=True)
@@ -100,13 +117,12 @@ def judge_run(validations: Sequence[Validation]) -> RunValidation:
     if not validations:
         return RunValidation(False, None, 0.0, 0.0, None, 0, 0)
     converged = convergence_episode(validations)
-    first_goal = next((v.episode for v in validations if v.goal_rate > 0), None)
     return RunValidation(
         success=converged is not None,
         convergence_episode=converged,
         final_goal_rate=validations[-1].goal_rate,
         best_goal_rate=max(v.goal_rate for v in validations),
-        first_goal_episode=first_goal,
+        first_goal_episode=first_goal(validations),
         validations=len(validations),
         last_episode=validations[-1].episode,
         final_return=validations[-1].mean_return,

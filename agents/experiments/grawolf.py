@@ -26,6 +26,11 @@ interrupted training run resumes from its checkpoint). The summary goes to
 ``figure*_challengers_same.png``, beside the default design's. The number
 reported for a matchup is the attacker's expected discounted reward (gamma 0.8 per second, so
 ``0.8 ** T`` for an attacker reaching the circle after ``T`` seconds).
+
+The protocol's sizes are the keys of ``configs/reach_circle/reproduce_grawolf.yaml`` (the paper's; the
+same values are built in for a run outside a clone): ``--set KEY=VALUE`` changes one, each named flag
+is the short spelling of a key, and a ``--set`` of a run-config key (``learners.*.config.beta=0.2``) is
+added to ``overrides``, the base run config's.
 """
 
 from __future__ import annotations

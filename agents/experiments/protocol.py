@@ -143,9 +143,16 @@ def default_config_path(path: str | Path) -> Path | None:
 
 
 def add_common_arguments(
-    parser: argparse.ArgumentParser, out: str, config_help: str, config_aliases: Sequence[str] = ()
+    parser: argparse.ArgumentParser,
+    out: str | None,
+    config_help: str,
+    config_aliases: Sequence[str] = (),
+    out_help: str | None = None,
 ) -> None:
-    """The arguments every reproduction takes: its config file, ``--set``, ``--out`` and the backend."""
+    """The arguments every reproduction takes: its config file, ``--set``, ``--out`` and the backend.
+
+    ``out``: the default output directory (None: the experiment resolves it, and says how in ``out_help``).
+    """
     from agents.sweep import BACKENDS
 
     parser.add_argument(
@@ -161,7 +168,7 @@ def add_common_arguments(
         "config (e.g. learners.*.config.beta=0.2: added to the config's list of run overrides); repeatable; "
         "the named flags below win over it",
     )
-    parser.add_argument("--out", default=out, help=f"output directory (default {out})")
+    parser.add_argument("--out", default=out, help=out_help or f"output directory (default {out})")
     parser.add_argument(
         "--backend", choices=BACKENDS, default="local", help="local process pool, or one Ray task per run"
     )
