@@ -278,9 +278,6 @@ class UntrustedConfigError(ConfigError):
     """A config from a run directory names code to run (a ``module:callable`` env id) and is not trusted."""
 
 
-# ``module:callable`` ids that are this package's own envs: they run nothing a user did not install with it.
-OWN_ENV_ENTRY_POINTS = frozenset({"agents.matrix_game:parallel_env"})
-
 # The ``module:callable`` env ids this process was given in a config it trusts; see :func:`trust_env_id`.
 _trusted_env_ids: set[str] = set()
 
@@ -289,14 +286,15 @@ def is_code_env_id(env_id: str) -> bool:
     """Whether ``env_id`` names code to import and call (``module:callable``) rather than a registered env.
 
     marl_envs names and ids and PettingZoo registry ids (which contain no ``:``) are registered; so are
-    the registered envs' own entry points (``marl_envs.reach_circle_v0:parallel_env``) and
-    :data:`OWN_ENV_ENTRY_POINTS`. Every other ``module:callable`` is code.
+    the registered envs' own entry points (``marl_envs.reach_circle_v0:parallel_env``): they run nothing a
+    user did not install with this package. Every other ``module:callable`` is code.
     """
-    if ":" not in env_id or env_id in OWN_ENV_ENTRY_POINTS:
+    if ":" not in env_id:
         return False
     from marl_envs.registration import ENVS
 
-    return env_id not in {f"{entry.module}:parallel_env" for entry in ENVS}
+    own = {f"{entry.module}:parallel_env" for entry in ENVS} | {entry.parallel_env for entry in ENVS}
+    return env_id not in own
 
 
 def trust_env_id(env_id: str) -> None:
@@ -510,12 +508,33 @@ def from_dict(cls: type, data: Any, source: str, where: str = "") -> Any:
                 raise ConfigError(f"{source}: {key}: required key is missing")
             continue
         value = _convert(hints[name], data[name], source, key)
-        low, high = spec.metadata.get("low"), spec.metadata.get("high")
-        if (low is not None and value < low) or (high is not None and value > high):
-            bounds = f">= {low}" if high is None else f"<= {high}" if low is None else f"in [{low}, {high}]"
-            raise ConfigError(f"{source}: {key}: expected a value {bounds}, got {data[name]!r}")
+        _check_range(spec, value, data[name], source, key)
         kwargs[name] = value
     return cls(**kwargs)
+
+
+def check_params(config: Any) -> None:
+    """Check a config dataclass as strictly as :func:`from_dict` does, however it was built.
+
+    A learner config loaded from YAML is checked key by key on load; one built in Python
+    (``ddpg.Config(gamma=2.0)``) or changed afterwards is not. Learners call this when they are built,
+    so every field is checked against its type hint and its ``param(low=, high=)`` range in both cases.
+    A ConfigError (a ValueError) names the class, the key and the value.
+    """
+    cls = type(config)
+    source = f"{cls.__module__}.{cls.__qualname__}"
+    hints = typing.get_type_hints(cls)
+    for spec in dataclasses.fields(config):
+        value = getattr(config, spec.name)
+        _convert(hints[spec.name], value, source, spec.name)
+        _check_range(spec, value, value, source, spec.name)
+
+
+def _check_range(spec: dataclasses.Field, value: Any, given: Any, source: str, key: str) -> None:
+    low, high = spec.metadata.get("low"), spec.metadata.get("high")
+    if (low is not None and value < low) or (high is not None and value > high):
+        bounds = f">= {low}" if high is None else f"<= {high}" if low is None else f"in [{low}, {high}]"
+        raise ConfigError(f"{source}: {key}: expected a value {bounds}, got {given!r}")
 
 
 def _convert(hint: Any, value: Any, source: str, key: str) -> Any:
