@@ -6,25 +6,18 @@ import argparse
 import importlib
 
 from agents.commands import QUICK_EPISODES, QUICK_SEEDS, quick, quick_cap, quick_note
-
-# Experiment name -> module with add_arguments(parser) and run_from_args(args).
-EXPERIMENTS = {
-    "grawolf": (
-        "agents.reproduce_grawolf",
-        "GraWoLF on reach_circle_v0: wolf/slow/fast x 9 seeds, v random and challengers (Bowling & Veloso 2003)",
-    ),
-    "ddpg": (
-        "agents.ddpg.reproduce",
-        "DDPG IL and JAL on free_kick_v0 over seeds with validation (the free-kick paper), on a config's budget",
-    ),
-}
+from agents.experiments import EXPERIMENTS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "reproduce",
-        help="run a paper's evaluation protocol (grawolf)",
-        description="Run a paper's whole protocol (training, evaluations, tables, figures) over the local cores.",
+        help="run a paper's evaluation protocol (" + ", ".join(EXPERIMENTS) + ")",
+        description=(
+            "Run a paper's whole protocol (training, evaluations, tables, figures) over the local cores or Ray. "
+            "Each experiment reads a YAML config of its own (--reproduce-config), whose keys --set and the named "
+            "flags override."
+        ),
     )
     experiments = parser.add_subparsers(dest="experiment", metavar="EXPERIMENT")
     experiments.required = True
@@ -45,6 +38,14 @@ def quick_budget(args: argparse.Namespace) -> argparse.Namespace:
     if not quick():
         return args
     if args.experiment == "grawolf":
+        # Its flags default to None (the reproduce config's value stands), which quick_cap leaves alone:
+        # the config's budget is cut through --set instead, and a flag given is capped where it is.
+        quick_note(f"--set seeds={QUICK_SEEDS} --set episodes={QUICK_EPISODES} --set challenger_episodes="
+                   f"{QUICK_EPISODES} --set eval_episodes={QUICK_EPISODES} (where no flag sets them)")  # fmt: skip
+        args.overrides = [
+            *args.overrides, f"seeds={QUICK_SEEDS}",
+            *(f"{name}={QUICK_EPISODES}" for name in ("episodes", "challenger_episodes", "eval_episodes")),
+        ]  # fmt: skip
         args.seeds = quick_cap(args.seeds, "--seeds", QUICK_SEEDS)
         for name in ("episodes", "challenger_episodes", "eval_episodes"):
             setattr(args, name, quick_cap(getattr(args, name), f"--{name.replace('_', '-')}"))
