@@ -128,8 +128,8 @@ def test_the_embedded_default_is_the_shipped_config():
     assert config.learners["attacker"].config.tile_widths == [0.8, 1.6, 1.6, 0.8, 0.8, 1.6, 1.6]
 
 
-# Run configs only: reproduce_*.yaml are the reproductions' own configs (tests/test_sweep.py and
-# tests/test_ddpg_reproduce.py load them), not run configs.
+# Run configs only: reproduce_*.yaml are the reproductions' own configs (tests/agents/test_sweep.py and
+# tests/agents/test_ddpg_reproduce.py load them), not run configs.
 MY_CONFIGS = sorted(
     path
     for path in [*(ROOT / "configs" / "reach_circle").glob("*.yaml"), *(ROOT / "configs" / "matrix").glob("*.yaml")]
