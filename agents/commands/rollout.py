@@ -131,11 +131,15 @@ def run(args: argparse.Namespace) -> int:
     kwargs["render_mode"] = "rgb_array" if out_path else None
     if plot_hook is not None:
         kwargs.update(plot_hook.env_kwargs)  # what the env records for its plot
-    env = load_entry_point(entry.parallel_env)(**kwargs)
-    if out_path is not None and "rgb_array" not in env.metadata.get("render_modes", ()):
-        modes = list(env.metadata.get("render_modes", ()))
-        env.close()
-        raise ValueError(f"--render: env {entry.name!r} draws no frames (render modes {modes}, not 'rgb_array')")
+    make = load_entry_point(entry.parallel_env)
+    if out_path is not None:
+        # Asked before the env is built with render_mode="rgb_array", which an env without frames refuses.
+        probe = make()
+        modes = list(probe.metadata.get("render_modes", ()))
+        probe.close()
+        if "rgb_array" not in modes:
+            raise ValueError(f"--render: env {entry.name!r} draws no frames (render modes {modes}, not 'rgb_array')")
+    env = make(**kwargs)
     played = _RolloutEnv(env)
     rng = np.random.default_rng(args.seed)
     loaded, players = _players(args, entry, env, played, run_dir, checkpoint, rng)
