@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
+import sys
 from pathlib import Path
 
-from agents.commands import quick_cap
+from agents.commands import quick_cap, rollout
+from agents.config import RunConfig
 from agents.evaluation import evaluate, policy_config
 
 
@@ -24,7 +27,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
         epilog=(
             "examples:\n  marl evaluate runs/grawolf_reach_circle --random defender --episodes 1000\n"
-            "  marl evaluate runs/grawolf_reach_circle --scripted attacker=feint"
+            "  marl evaluate runs/grawolf_reach_circle --scripted attacker=feint\n"
+            "  marl evaluate runs/grawolf_reach_circle --random defender --render mp4 eval.mp4"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -42,6 +46,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--episodes", type=int, default=1000, help="episodes (default 1000)")
     parser.add_argument("--seed", type=int, default=2_000_000, help="episode k is reset with SEED + k")
     parser.add_argument("--json", dest="json_out", help="also write the result as JSON to this file")
+    parser.add_argument(
+        "--render",
+        nargs=2,
+        metavar=("FORMAT", "OUT"),
+        help="also write the first --render-episodes evaluation episodes (the same seeds and players) as FORMAT "
+        "('gif', or 'mp4' with the [video] extra) to OUT, through marl rollout",
+    )
+    parser.add_argument(
+        "--render-episodes", type=int, default=3, metavar="K", help="episodes in the --render video (default 3)"
+    )
     parser.add_argument(
         "--trust-config",
         action="store_true",
@@ -64,6 +78,16 @@ def parse_scripted(items: list[str]) -> dict[str, str]:
 
 def run(args: argparse.Namespace) -> int:
     scripted = parse_scripted(args.scripted)
+    if args.render is not None:
+        if args.render_episodes < 1:
+            raise ValueError(f"--render-episodes must be at least 1, got {args.render_episodes}")
+        fmt, _ = rollout.render_target(args.render)  # a bad format or a missing extra fails before the evaluation
+        if fmt == "mp4":
+            try:
+                rollout.check_video_extra()
+            except ImportError as err:
+                print(f"marl evaluate: error: {err}", file=sys.stderr)
+                return 2
     config, path = policy_config(
         args.run_dir, args.checkpoint, random=args.random, scripted=scripted, trust_config=args.trust_config
     )
@@ -75,7 +99,34 @@ def run(args: argparse.Namespace) -> int:
     print(format_summary(summary))
     if args.json_out:
         Path(args.json_out).write_text(json.dumps(summary, indent=1))
+    if args.render is not None:
+        return rollout.run(_rollout_args(args, config, path, scripted, min(args.render_episodes, episodes)))
     return 0
+
+
+def _rollout_args(
+    args: argparse.Namespace, config: RunConfig, checkpoint: Path, scripted: dict[str, str], episodes: int
+) -> argparse.Namespace:
+    """``marl rollout``'s arguments for the evaluation's first ``episodes`` episodes: the same env, the run
+    at the same checkpoint, the same random and scripted players (learner names as their agents), the same
+    seeds. Both play through the Runner without exploration, so the video shows the evaluated episodes."""
+    match = re.fullmatch(r"ep_(\d+)\.ckpt", checkpoint.name)
+    if match is None:
+        raise ValueError(f"--render: checkpoint {checkpoint} is not a run's ep_NNNNNNNN.ckpt, which rollout loads")
+    agents_of = {name: entry.agents for name, entry in config.learners.items()}
+    scripted_agents = [f"{agent}={policy}" for who, policy in scripted.items() for agent in agents_of.get(who, [who])]
+    return argparse.Namespace(
+        env=config.env.id,
+        episodes=episodes,
+        seed=args.seed,
+        policy=f"{args.run_dir}@{int(match.group(1))}",
+        random=list(args.random),
+        scripted=scripted_agents,
+        render=list(args.render),
+        fps=None,
+        no_title=False,
+        plot=None,
+    )
 
 
 def format_summary(summary: dict) -> str:

@@ -110,10 +110,10 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
     if args.fps is not None and not args.fps > 0:
         raise ValueError(f"--fps must be a positive number, got {args.fps}")
-    fmt, out_path = _render_target(args.render)
+    fmt, out_path = render_target(args.render)
     if fmt == "mp4":
         try:
-            _check_video_extra()
+            check_video_extra()
         except ImportError as err:  # a missing optional package: one line naming the extra, not a traceback
             print(f"marl rollout: error: {err}", file=sys.stderr)
             return 2
@@ -337,7 +337,7 @@ def _labels(env: Any, loaded: Policies | None, players: dict[str, Any]) -> dict[
 
 
 # -- arguments ------------------------------------------------------------------------------------------
-def _render_target(render: list[str] | None) -> tuple[str | None, Path | None]:
+def render_target(render: list[str] | None) -> tuple[str | None, Path | None]:
     if render is None:
         return None, None
     fmt, out = render
@@ -346,7 +346,7 @@ def _render_target(render: list[str] | None) -> tuple[str | None, Path | None]:
     return fmt, Path(out)
 
 
-def _check_video_extra() -> None:
+def check_video_extra() -> None:
     """ImportError naming the [video] extra when imageio or its ffmpeg plugin is missing."""
     from marl_envs.core.rendering import VIDEO_EXTRA
 

@@ -169,3 +169,17 @@ def test_an_env_without_frames_plays_but_refuses_to_render(tmp_path, capsys):
     assert main(["rollout", "matrix_game", "--render", "gif", str(tmp_path / "x.gif")]) == 2
     assert "env 'matrix_game' draws no frames" in capsys.readouterr().err
     assert not (tmp_path / "x.gif").exists()
+
+
+def test_marl_evaluate_renders_its_first_episodes(circle_run, tmp_path, capsys):
+    out = tmp_path / "eval.gif"
+    argv = ["evaluate", str(circle_run), "--random", "defender", "--episodes", "5", "--render", "gif", str(out)]
+    assert main([*argv, "--render-episodes", "2"]) == 0
+    printed = capsys.readouterr().out
+    assert "5 episodes" in printed and out.exists() and "defender: random" in printed
+    # The video's episodes are the evaluation's first two: same seeds, same players, same returns.
+    config, _ = policy_config(circle_run, random=["defender"])
+    first_two = evaluate(config, 2, 2_000_000)
+    assert np.mean(_returns(printed, "attacker")) == pytest.approx(first_two["return/attacker/mean"])
+    assert main([*argv, "--render-episodes", "0"]) == 2
+    assert "--render-episodes must be at least 1, got 0" in capsys.readouterr().err
