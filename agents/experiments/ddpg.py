@@ -44,11 +44,11 @@ from typing import Any
 import numpy as np
 
 from agents.config import ConfigError, load_run_config, param
+from agents.experiments.figures import plot_best_trajectory, plot_goal_rates, plot_returns
 from agents.experiments.free_kick_validation import (
     VALIDATION_EPISODES,
     RunValidation,
     Validation,
-    checkpoint_episode,
     first_reaching,
     judge_run,
     read_history,
@@ -57,7 +57,6 @@ from agents.experiments.free_kick_validation import (
 )
 from agents.experiments.jobs import check_jobs, train_job, train_run
 from agents.experiments.protocol import add_common_arguments, check_ranges, default_config_path, load_experiment_config
-from agents.runner import Runner
 from agents.sweep import run_jobs
 
 APPROACHES = ("il", "jal")
@@ -356,8 +355,8 @@ def summarise(config: ReproduceConfig, out: str | Path, plots: bool = True) -> d
     (out / "results.md").write_text(table)
     (out / "table.md").write_text(table)  # the name earlier versions wrote, for scripts that read it
     if plots:
-        _plot_goal_rates(histories, out / "goal_rate.png")
-        _plot_returns(returns, config.return_window, out / "training_return.png")
+        plot_goal_rates(histories, out / "goal_rate.png")
+        plot_returns(returns, config.return_window, out / "training_return.png")
         for approach in config.approaches:
             best = best_run(verdicts.get(approach, {}), team_returns.get(approach))
             if best is not None:
@@ -415,93 +414,6 @@ def format_table(results: dict[str, Any]) -> str:
         "over the runs. Team return: each run's final policy replayed on the team reward.",
     ]
     return "\n".join(lines) + "\n"
-
-
-def _plt():
-    from agents.plots import _pyplot  # matplotlib headless, with the install hint when it is missing
-
-    return _pyplot()
-
-
-COLOURS = {"il": "tab:blue", "jal": "tab:red"}
-
-
-def _plot_goal_rates(histories: dict[str, dict[int, list[Validation]]], path: Path) -> None:
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for approach, runs in histories.items():
-        if not runs:
-            continue
-        length = min(len(v) for v in runs.values())
-        episodes = np.array([v.episode for v in next(iter(runs.values()))[:length]])
-        rates = np.array([[v.goal_rate for v in run[:length]] for run in runs.values()])
-        for row in rates:
-            ax.plot(episodes, row, color=COLOURS[approach], alpha=0.2, linewidth=0.7)
-        mean, std = rates.mean(axis=0), rates.std(axis=0)
-        ax.plot(episodes, mean, color=COLOURS[approach], label=f"{approach.upper()} mean of {len(runs)} seeds")
-        ax.fill_between(
-            episodes, np.clip(mean - std, 0, 1), np.clip(mean + std, 0, 1), color=COLOURS[approach], alpha=0.15
-        )
-    ax.set_xlabel("training episodes")
-    ax.set_ylabel("validation goal rate (50 episodes, no exploration)")
-    ax.set_ylim(-0.02, 1.02)
-    ax.legend(loc="upper left")
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-def _plot_returns(returns: dict[str, dict[int, tuple[np.ndarray, np.ndarray]]], window: int, path: Path) -> None:
-    plt = _plt()
-    fig, axes = plt.subplots(1, len(returns), figsize=(6 * len(returns), 4), squeeze=False)
-    labels = {"il": "mean attacker return (individual reward, eq. 9)", "jal": "team return (eq. 16)"}
-    for ax, (approach, runs) in zip(axes[0], returns.items(), strict=True):
-        if not runs:
-            continue
-        length = min(len(values) for _, values in runs.values()) // window * window
-        if length == 0:
-            continue
-        curves = np.array([values[:length].reshape(-1, window).mean(axis=1) for _, values in runs.values()])
-        x = (np.arange(curves.shape[1]) + 1) * window
-        for row in curves:
-            ax.plot(x, row, color=COLOURS[approach], alpha=0.2, linewidth=0.7)
-        mean, std = curves.mean(axis=0), curves.std(axis=0)
-        ax.plot(x, mean, color=COLOURS[approach], label=f"mean of {len(runs)} seeds")
-        ax.fill_between(x, mean - std, mean + std, color=COLOURS[approach], alpha=0.15)
-        ax.set_title(f"{approach.upper()}: training return per episode ({window}-episode means)")
-        ax.set_xlabel("training episodes")
-        ax.set_ylabel(labels[approach])
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper left")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-def plot_best_trajectory(run_dir: Path, path: Path, seed: int | None = None) -> Path:
-    """The first validation episode (seed ``eval.seed``) of the run's newest checkpoint, drawn to ``path``.
-
-    Drawn with the env's own trajectory plot (:func:`marl_envs.free_kick.plot.plot_episode`): paths of
-    the four robots and the ball, a chevron per time step, triangles at kicks, circles where the ball
-    rested, as in the paper's figures 3b and 4b.
-    """
-    from agents.evaluation import policy_config
-    from marl_envs.free_kick.plot import plot_episode
-
-    config, checkpoint = policy_config(run_dir)  # every learner frozen at the newest checkpoint
-    config.env.kwargs = {**config.env.kwargs, "trace_hz": 10}  # smoother paths; the play is the same
-    runner = Runner(config)
-    episode_seed = config.eval.seed if seed is None else seed
-    result = runner.play(episode_seed, learn=False, explore=False)
-    title = (
-        f"{config.name}: after {checkpoint_episode(checkpoint)} episodes, validation seed {episode_seed}\n"
-        f"{result.outcome} after {result.time:.1f} s"
-    )
-    figure = plot_episode(runner.env, path, title=title)
-    _plt().close(figure)
-    runner.env.close()
-    return path
 
 
 # -- command line -----------------------------------------------------------------------------------

@@ -49,6 +49,7 @@ import numpy as np
 
 from agents.config import ConfigError, apply_overrides, dump_yaml, load_run_config, param, run_config_from_dict, to_dict
 from agents.evaluation import challenge, evaluate, policy_config, random_like, scripted_like
+from agents.experiments.figures import plot_self_play, plot_summary
 from agents.experiments.jobs import check_jobs, train_job, train_run
 from agents.experiments.protocol import add_common_arguments, check_ranges, default_config_path, load_experiment_config
 from agents.sweep import print_progress, run_jobs
@@ -488,76 +489,6 @@ def markdown_table(summary: dict[str, Any]) -> str:
     if timings:
         lines += ["", "Wall time: " + ", ".join(f"{k} {v:.0f}" for k, v in timings.items())]
     return "\n".join(lines) + "\n"
-
-
-def plot_self_play(out: Path, variants: Sequence[str], window: int = 200) -> Path:
-    """``OUT/self_play.png``: the attacker's discounted return during self-play, mean over seeds per variant."""
-    from agents.plots import _pyplot, moving_average
-
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for variant in variants:
-        curves = []
-        for run_dir in sorted((out / "train" / variant).glob("seed*")):
-            with open(run_dir / "metrics.jsonl") as file:
-                rows = [json.loads(line) for line in file]
-            curves.append(moving_average([r["discounted/attacker"] for r in rows if r["kind"] == "episode"], window))
-        if not curves:
-            continue
-        length = min(len(c) for c in curves)
-        stacked = np.array([c[:length] for c in curves])
-        x = np.arange(1, length + 1)
-        mean, std = stacked.mean(axis=0), stacked.std(axis=0)
-        line = ax.plot(x, mean, label=f"{variant} ({len(curves)} seeds)")
-        ax.fill_between(x, mean - std, mean + std, color=line[0].get_color(), alpha=0.15)
-    ax.set_xlabel("self-play trial")
-    ax.set_ylabel(f"attacker's discounted return (mean of {window})")
-    ax.set_title("Self-play: both sides learning (band: std over seeds)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = out / "self_play.png"
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
-
-
-def plot_summary(summary: dict[str, Any], out: Path, suffix: str = "") -> list[Path]:
-    from agents.plots import bar_chart
-
-    rvr = summary["RvR"]["mean"]
-
-    def pair(stat: dict[str, float] | None) -> tuple[float, float]:
-        return (stat["mean"], stat["std"]) if stat else (math.nan, 0.0)
-
-    figure2 = {
-        variant: {"L v R": pair(e.get("LvR")), "R v R": pair(summary["RvR"]), "R v L": pair(e.get("RvL"))}
-        for variant, e in summary["variants"].items()
-    }
-    figure3 = {
-        variant: {
-            "challenger v learned defender": pair(e.get("challenger_v_defender")),
-            "learned attacker v challenger": pair(e.get("challenger_v_attacker")),
-        }
-        for variant, e in summary["variants"].items()
-    }
-    return [
-        bar_chart(
-            figure2,
-            out / f"figure2{suffix}.png",
-            "Learned policies against a random opponent",
-            "attacker's expected discounted reward",
-            gamma=0.8,
-        ),
-        bar_chart(
-            figure3,
-            out / f"figure3{suffix}.png",
-            "Learned policies against their challengers",
-            "attacker's expected discounted reward",
-            gamma=0.8,
-            reference={"R v R": rvr},
-        ),
-    ]
 
 
 # -- CLI --------------------------------------------------------------------------------------------
