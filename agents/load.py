@@ -15,7 +15,7 @@ returns :class:`Policies`: one frozen :class:`AgentPolicy` per env agent, each w
         observations, rewards, terminations, truncations, infos = env.step(actions)
 
 The policies are the learners that ``marl evaluate`` plays, built the same way
-(:func:`agents.evaluation.policy_config`, then :class:`agents.trainer.Runner`), so with the same episode
+(:func:`agents.evaluation.policy_config`, then :class:`agents.runner.Runner`), so with the same episode
 seeds a plain loop takes exactly the actions ``marl evaluate`` takes, draw for draw, also for stochastic
 policies (GraWoLF samples from its Gibbs policy): the learners' random generators are restored from the
 checkpoint and continue from there, one episode after another.

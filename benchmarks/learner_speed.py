@@ -32,7 +32,8 @@ from _cli import Deadline, add_common_arguments, out_path, pick, run_trainer
 from _results import Failed, Sides, write_results
 
 from agents.config import load_run_config
-from agents.trainer import Runner, Trainer, episode_seed
+from agents.runner import Runner, episode_seed
+from agents.trainer import Trainer
 
 TARGET_REALTIME = 1000  # GraWoLF self-play training, simulated seconds per wall-clock second
 

@@ -7,7 +7,7 @@ first happened is its *convergence episode*.
 Inside training this is the trainer's own evaluation schedule (``eval: {every: 200, episodes: 50}`` in
 ``configs/free_kick/ddpg_*.yaml``): every evaluation row the trainer records holds the outcome counts,
 and :func:`validations_from_history` reads them back as :class:`Validation` records. After training,
-:func:`validate_run` replays a run directory's checkpoint through the trainer's :class:`~agents.trainer.Runner`
+:func:`validate_run` replays a run directory's checkpoint through the trainer's :class:`~agents.runner.Runner`
 (``marl validate``). Neither has an env loop of its own.
 """
 
