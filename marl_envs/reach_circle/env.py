@@ -28,17 +28,6 @@ _LINE_POSITIONS = tuple((k - CENTRE_POINT) / CENTRE_POINT for k in range(NUM_POI
 # A frame of the world: (ax, ay, avx, avy, dx, dy, dvx, dvy), world coordinates.
 WorldFrame = tuple[float, float, float, float, float, float, float, float]
 
-COLOURS = {
-    "background": (24, 96, 40),
-    "wall": (230, 230, 230),
-    "circle": (250, 210, 60),
-    ATTACKER: (220, 60, 50),
-    DEFENDER: (50, 110, 230),
-    "target": (255, 255, 255),
-    "header": (20, 24, 28),
-    "text": (245, 245, 245),
-}
-
 
 def action_point(ax: float, ay: float, position: float) -> tuple[float, float]:
     """The point named by ``position`` in [-1, 1] on the action line of an attacker seen at ``(ax, ay)``.
@@ -254,7 +243,7 @@ class ReachCircleEnv(ReplayCopy, ParallelEnv):
         self._defender = self._world.add_robot(self.robot_radius)
         self._attacker_handle = pymunk_fast.raw_body(self._attacker.body)
         self._defender_handle = pymunk_fast.raw_body(self._defender.body)
-        self._renderer = None
+        self._painter: Any = None  # a CirclePainter, made at the first frame
         self._trails: dict[str, deque[tuple[float, float]]] = {}
         self._targets: dict[str, tuple[float, float]] = {}
         self._steps = 0
@@ -474,55 +463,25 @@ class ReachCircleEnv(ReplayCopy, ParallelEnv):
             return None
         if not self._trails:
             raise ValueError(f"{self.metadata['name']}: render() called before reset()")
-        header_m = 0.3  # a strip above the field for the legend and the clock, so they hide no play
-        if self._renderer is None:
-            from marl_envs.core.rendering import Renderer
+        if self._painter is None:
+            from marl_envs.reach_circle.rendering import CirclePainter
 
-            f = self.field
-            self._renderer = Renderer(
-                Field(f.x_min, f.x_max, f.y_min, f.y_max + header_m),
-                self.render_mode,
-                pixels_per_metre=120,
-                fps=self.render_fps,
-                caption="reach_circle_v0",
+            self._painter = CirclePainter(
+                self.field, self.circle_radius, self.robot_radius, self.max_cycles, self.render_mode, self.render_fps
             )
-        r = self._renderer
-        r.clear(COLOURS["background"])
-        r.rect(self.field, COLOURS["wall"], width_m=0.03)
-        r.disc(0.0, 0.0, self.circle_radius, COLOURS["circle"])
         now = self._history.latest
         ax, ay = now[0], now[1]
-        # The action line with its seven points, as the attacker sees it now.
-        ends = [action_point(ax, ay, s) for s in (-1.0, 1.0)]
-        r.line(ends[0], ends[1], COLOURS["target"], width_m=0.008)
-        for k in range(NUM_POINTS):
-            px, py = action_point(ax, ay, (k - CENTRE_POINT) / CENTRE_POINT)
-            r.disc(px, py, 0.02, COLOURS["target"])
-        for agent, (x, y, vx, vy) in ((ATTACKER, now[:4]), (DEFENDER, now[4:])):
-            r.polyline(self._trails[agent], COLOURS[agent], width_m=0.015)
-            r.disc(x, y, self.robot_radius, COLOURS[agent])
-            r.arrow((x, y), (0.25 * vx, 0.25 * vy), COLOURS["target"])
-            if agent in self._targets:
-                tx, ty = self._targets[agent]
-                r.disc(tx, ty, 0.035, COLOURS[agent], width_m=0.01)
-        strip = round(header_m * r.scale)
-        r.fill_px((0, 0, r.size[0], strip), COLOURS["header"])
-        legend = [(ATTACKER, COLOURS[ATTACKER]), (DEFENDER, COLOURS[DEFENDER]), ("circle", COLOURS["circle"])]
-        right = r.legend(legend, 8, strip // 2, size_px=18, color=COLOURS["text"])
-        r.text_px("rings: targets", right + 14, strip // 2, COLOURS["text"], size_px=15, anchor="midleft")
-        clock = f"t = {self._time:.2f} s   step {self._steps}/{self.max_cycles}"
-        r.text_px(clock, r.size[0] - 8, strip // 2, COLOURS["text"], size_px=18, anchor="midright")
+        line = [action_point(ax, ay, s) for s in (-1.0, 1.0)]  # the action line, as the attacker sees it now
+        points = [action_point(ax, ay, position) for position in _LINE_POSITIONS]
+        ended = None
         if not self.agents and self._steps > 0:  # the episode is over: say how it ended
-            if ax * ax + ay * ay < self.circle_radius**2:
-                r.banner(REACHED, f"the attacker reached the circle after {self._time:.2f} s", at=0.8)
-            else:
-                r.banner(TIMEOUT, f"the defender kept the attacker out for {self._time:.2f} s", at=0.8)
-        return r.finish()
+            ended = REACHED if ax * ax + ay * ay < self.circle_radius**2 else TIMEOUT
+        return self._painter.draw(now, line, points, self._trails, self._targets, self._time, self._steps, ended)
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        if self._painter is not None:
+            self._painter.close()
+            self._painter = None
 
 
 def rotated_view(view: WorldFrame) -> tuple[float, ...]:

@@ -57,9 +57,9 @@ def test_free_kick_frames_have_a_legend_a_clock_and_the_outcome():
 
 def _colours(env_name: str) -> dict:
     if env_name == "reach_circle":
-        from marl_envs.reach_circle.env import COLOURS
+        from marl_envs.reach_circle.rendering import COLOURS
     else:
-        from marl_envs.free_kick.env import COLOURS
+        from marl_envs.free_kick.rendering import COLOURS
     return COLOURS
 
 
