@@ -12,6 +12,7 @@ sees are the commands that are tested.
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 
@@ -37,3 +38,13 @@ def quick_cap(value: int | None, what: str, limit: int = QUICK_EPISODES) -> int 
 def quick_note(change: str) -> None:
     """Say on stderr which budget ``MARL_DOCS_QUICK`` changed, so a shrunk run is never mistaken for a full one."""
     print(f"marl: {QUICK_ENV} is set: {change}", file=sys.stderr)
+
+
+def add_trust_config(parser: argparse.ArgumentParser) -> None:
+    """``--trust-config``, the same for every command that reads a run directory's ``config.yaml``."""
+    parser.add_argument(
+        "--trust-config",
+        action="store_true",
+        help="let the run's config.yaml name code to run (a module:callable env.id); without it such a run "
+        "is refused, since a run directory may come from anyone (registered env ids need no flag)",
+    )

@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 
 from agents.checkpoint import RunLock, write_atomic
-from agents.commands import quick_cap
+from agents.commands import add_trust_config, quick_cap
 from agents.commands.evaluate import format_summary, parse_scripted
 from agents.commands.train import check_out_dir
 from agents.evaluation import challenge, policy_config
@@ -43,12 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--eval-seed", type=int, default=2_000_000, help="evaluation episode k uses EVAL_SEED + k")
     parser.add_argument("--out", help="keep the challenger's run directory here (resumable), with challenge.json")
     parser.add_argument("--progress", choices=("auto", "bar", "lines", "off"), default="auto")
-    parser.add_argument(
-        "--trust-config",
-        action="store_true",
-        help="let the run's config.yaml name code to run (a module:callable env.id); without it such a run "
-        "is refused, since a run directory may come from anyone (registered env ids need no flag)",
-    )
+    add_trust_config(parser)
     parser.set_defaults(func=run)
 
 

@@ -8,7 +8,7 @@ import re
 import sys
 from pathlib import Path
 
-from agents.commands import quick_cap, rollout
+from agents.commands import add_trust_config, quick_cap, rollout
 from agents.config import RunConfig
 from agents.evaluation import evaluate, policy_config
 
@@ -56,12 +56,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--render-episodes", type=int, default=3, metavar="K", help="episodes in the --render video (default 3)"
     )
-    parser.add_argument(
-        "--trust-config",
-        action="store_true",
-        help="let the run's config.yaml name code to run (a module:callable env.id); without it such a run "
-        "is refused, since a run directory may come from anyone (registered env ids need no flag)",
-    )
+    add_trust_config(parser)
     parser.set_defaults(func=run)
 
 

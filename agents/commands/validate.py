@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from agents.commands import add_trust_config
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
@@ -31,12 +33,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--history-only", action="store_true", help="only summarise the training's validations")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
-    parser.add_argument(
-        "--trust-config",
-        action="store_true",
-        help="let the run's config.yaml name code to run (a module:callable env.id); without it such a run "
-        "is refused, since a run directory may come from anyone (registered env ids need no flag)",
-    )
+    add_trust_config(parser)
     parser.set_defaults(func=run)
 
 
