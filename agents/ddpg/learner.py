@@ -83,6 +83,9 @@ class Config:
     # the actor's gradient through its logistic output: the exact chain rule ("logistic"), or inverting
     # gradients ("inverting", Hausknecht & Stone 2016), which saturated outputs can come back from
     actor_gradient: Literal["logistic", "inverting"] = "logistic"
+    # what the networks see: the observation as the env gives it ("none", the paper's), or each bounded
+    # dimension of the observation Box mapped affinely onto [-1, 1] ("box"; unbounded ones unchanged)
+    observation_scaling: Literal["none", "box"] = "none"
 
     def validate(self) -> None:
         """Every field's type and range (:func:`agents.config.check_params`), then what one field alone
@@ -134,6 +137,7 @@ class DDPGLearner(Learner):
         self.scaling = BoxScaling(spec.action_space)
         self.obs_size = int(np.prod(spec.observation_space.shape))
         self.action_size = self.scaling.size
+        self.obs_centre, self.obs_inverse_half_width = _observation_scaling(spec.observation_space, config)
         init_seed, explore_seed, replay_seed = (
             np.random.SeedSequence(spec.seed.entropy, spawn_key=(*spec.seed.spawn_key, k)) for k in range(3)
         )
@@ -210,8 +214,16 @@ class DDPGLearner(Learner):
         self.update_credit = 0.0  # updates_per_transition: updates earned and not yet done (a fraction)
 
     # -- acting -------------------------------------------------------------------------------------
+    def _input(self, obs: Any, copy: bool = False) -> np.ndarray:
+        """An observation as the networks see it: flat float32, scaled if ``observation_scaling`` says so
+        (a new array then; ``copy`` asks for one in any case)."""
+        flat = (np.array if copy else np.asarray)(obs, dtype=np.float32).reshape(-1)
+        if self.obs_centre is None:
+            return flat
+        return (flat - self.obs_centre) * self.obs_inverse_half_width
+
     def act(self, agent: str, obs: Any, explore: bool = True) -> np.ndarray:
-        unit = self.actor.act_numpy(np.asarray(obs, dtype=np.float32).reshape(-1))
+        unit = self.actor.act_numpy(self._input(obs))
         if explore and self.exploration is not None:
             if self.config.epsilon_decay_transitions and self.config.exploration == "macro_epsilon":
                 self.exploration.epsilon = self.epsilon_now()
@@ -228,17 +240,17 @@ class DDPGLearner(Learner):
 
     def policy_unit(self, obs: np.ndarray) -> np.ndarray:
         """The actor's output in actor units ``[0, 1]^n`` for one observation (no exploration)."""
-        return self.actor.act_numpy(np.asarray(obs, dtype=np.float32).reshape(-1))
+        return self.actor.act_numpy(self._input(obs))
 
     # -- learning -----------------------------------------------------------------------------------
     def observe(self, transition: Transition) -> Stats:
         if self.nstep is None:  # one-step transitions: straight into the buffer (the paper's path)
             store = self.buffer.add if self.sampler is None else self._store  # _store: with priorities
             store(
-                np.asarray(transition.obs, dtype=np.float32).reshape(-1),
+                self._input(transition.obs),
                 self.scaling.to_unit(transition.action),
                 transition.reward,
-                np.asarray(transition.next_obs, dtype=np.float32).reshape(-1),
+                self._input(transition.next_obs),
                 transition.elapsed,
                 transition.terminated,
                 transition.truncated,
@@ -246,10 +258,10 @@ class DDPGLearner(Learner):
         else:
             # The window keeps the arrays past this env step, so they are copies (np.array, not asarray).
             row = (
-                np.array(transition.obs, dtype=np.float32).reshape(-1),
+                self._input(transition.obs, copy=True),
                 self.scaling.to_unit(transition.action),
                 float(transition.reward),
-                np.array(transition.next_obs, dtype=np.float32).reshape(-1),
+                self._input(transition.next_obs, copy=True),
                 float(transition.elapsed),
                 bool(transition.terminated),
                 bool(transition.truncated),
@@ -388,6 +400,19 @@ class DDPGLearner(Learner):
             raise ValueError(f"learner {self.name!r}: the state has no {err} (saved with other options?)") from err
         except RuntimeError as err:
             raise ValueError(f"learner {self.name!r}: the twin critic's weights do not fit this config: {err}") from err
+
+
+def _observation_scaling(space: spaces.Box, config: Config) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``(centre, 1 / half width)`` per observation dimension for ``observation_scaling: box`` (None, None
+    for ``none``): a bounded dimension maps onto [-1, 1], an unbounded or constant one stays as it is."""
+    if config.observation_scaling == "none":
+        return None, None
+    low = np.asarray(space.low, dtype=np.float64).reshape(-1)
+    high = np.asarray(space.high, dtype=np.float64).reshape(-1)
+    bounded = np.isfinite(low) & np.isfinite(high) & (high > low)
+    centre = np.where(bounded, (low + high) / 2, 0.0)
+    inverse = np.where(bounded, 2.0 / np.where(bounded, high - low, 1.0), 1.0)
+    return centre.astype(np.float32), inverse.astype(np.float32)
 
 
 def build(spec: LearnerSpec, config: Config) -> DDPGLearner:

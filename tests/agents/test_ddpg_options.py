@@ -469,3 +469,32 @@ def test_jal_with_every_option_on_is_deterministic():
 
     first = curve()
     assert any(loss is not None for _, loss, _ in first) and curve() == first
+
+
+# -- observation scaling ---------------------------------------------------------------------------
+@pytest.mark.parametrize("n_step", [1, 3])
+def test_box_observation_scaling_maps_the_box_onto_minus_one_one(n_step):
+    # A Box(-5, 5) dimension and a Box(0, 10) one map onto [-1, 1]; an unbounded one passes unchanged.
+    space = spaces.Box(np.array([-5.0, 0.0, -np.inf], np.float32), np.array([5.0, 10.0, np.inf], np.float32))
+    learner_spec = LearnerSpec("ddpg", ("a",), space, spaces.Box(0, 1, (2,)), np.random.SeedSequence(0))
+    scaled = build(learner_spec, small(observation_scaling="box", n_step=n_step))
+    plain = build(learner_spec, small(n_step=n_step))
+    obs = np.array([2.5, 10.0, 7.0], np.float32)
+    np.testing.assert_allclose(scaled._input(obs), [0.5, 1.0, 7.0])
+    # The actor sees the scaled observation: the same networks, fed the scaled values by hand, agree.
+    np.testing.assert_array_equal(scaled.policy_unit(obs), plain.policy_unit(np.array([0.5, 1.0, 7.0], np.float32)))
+    # And so does the replay buffer, both halves of the transition.
+    t = Transition(
+        "a", obs, np.array([0.2, 0.8], np.float32), 1.0, np.array([-5.0, 0.0, 1.0], np.float32), 1.0, True, False
+    )
+    scaled.observe(t)
+    scaled.end_episode()
+    stored = scaled.buffer.storage.numpy()[0]
+    np.testing.assert_allclose(stored[scaled.buffer.obs_columns], [0.5, 1.0, 7.0])
+    np.testing.assert_allclose(stored[scaled.buffer.next_obs_columns], [-1.0, -1.0, 1.0])
+
+
+def test_observation_scaling_none_is_the_paper_path():
+    with pytest.raises(ValueError, match=r"observation_scaling: expected one of \['none', 'box'\]"):
+        build(spec(), small(observation_scaling="unit"))
+    assert build(spec(), small()).obs_centre is None
