@@ -64,8 +64,9 @@ class EnvEntry:
         module: the versioned module users import (``from marl_envs import reach_circle_v0``); its
             ``parallel_env`` is the constructor :attr:`parallel_env` names.
         summary: one line for ``marl envs``.
-        parallel_env: ``"module:callable"`` of the PettingZoo ``ParallelEnv`` constructor.
-        aec_env: ``"module:callable"`` of the PettingZoo AEC constructor.
+        parallel_env: ``"module:callable"`` of the PettingZoo ``ParallelEnv`` constructor (default:
+            ``module``'s ``parallel_env``).
+        aec_env: ``"module:callable"`` of the PettingZoo AEC constructor (default: ``module``'s ``env``).
         gymnasium_views: its single-agent Gymnasium views, each with its own id and entry point.
         scripted: the module of its named scripted policies (``POLICIES`` and
             ``policy(name, seed, agent=, env=)``), if it has any.
@@ -78,14 +79,19 @@ class EnvEntry:
     id: str
     module: str
     summary: str
-    parallel_env: str
-    aec_env: str
+    parallel_env: str = ""  # default: the versioned module's ``parallel_env``
+    aec_env: str = ""  # default: the versioned module's ``env``
     gymnasium_views: tuple[GymnasiumView, ...] = ()
     scripted: str | None = None
     scripted_team: str | None = None
     plot: PlotHook | None = None
 
     def __post_init__(self) -> None:
+        # The PettingZoo convention: the versioned module holds both constructors, so say them once.
+        if not self.parallel_env:
+            object.__setattr__(self, "parallel_env", f"{self.module}:parallel_env")
+        if not self.aec_env:
+            object.__setattr__(self, "aec_env", f"{self.module}:env")
         _check_entry_point(f"env {self.name!r}: parallel_env", self.parallel_env)
         _check_entry_point(f"env {self.name!r}: aec_env", self.aec_env)
         if self.scripted_team is not None:
@@ -103,8 +109,6 @@ ENVS: tuple[EnvEntry, ...] = (
         id="marl_envs/reach_circle-v0",
         module="marl_envs.reach_circle_v0",
         summary="1v1 adversarial: an attacker tries to reach a circle, a defender blocks it (100 ms latency)",
-        parallel_env="marl_envs.reach_circle_v0:parallel_env",
-        aec_env="marl_envs.reach_circle_v0:env",
         scripted="marl_envs.reach_circle.scripted",
     ),
     EnvEntry(
@@ -112,8 +116,6 @@ ENVS: tuple[EnvEntry, ...] = (
         id="marl_envs/free_kick-v0",
         module="marl_envs.free_kick_v0",
         summary="2v2 cooperative: two attackers take a free kick against a scripted defender and goalkeeper",
-        parallel_env="marl_envs.free_kick_v0:parallel_env",
-        aec_env="marl_envs.free_kick_v0:env",
         gymnasium_views=(GymnasiumView("marl_envs/FreeKickJAL-v0", "marl_envs.free_kick_v0:FreeKickJALEnv"),),
         scripted="marl_envs.free_kick.scripted",
         scripted_team="marl_envs.free_kick.scripted:scripted_policy",
@@ -125,8 +127,6 @@ ENVS: tuple[EnvEntry, ...] = (
         id="marl_envs/matrix_game-v0",
         module="marl_envs.matrix_game_v0",
         summary="2 players, one round: a one-shot matrix game (matching pennies, rock-paper-scissors) for learners",
-        parallel_env="marl_envs.matrix_game_v0:parallel_env",
-        aec_env="marl_envs.matrix_game_v0:env",
     ),
 )
 
