@@ -35,6 +35,7 @@ from gymnasium import spaces
 from agents.base import Learner, LearnerSpec, Stats, Transition, generator_state, restore_generator
 from agents.config import check_params, param
 from agents.ddpg.actions import BoxScaling, make_exploration
+from agents.ddpg.features import FEATURES, FeatureMap
 from agents.ddpg.networks import MLP
 from agents.ddpg.nstep import NStepWindows
 from agents.ddpg.prioritized import PrioritizedSampler
@@ -86,6 +87,10 @@ class Config:
     # what the networks see: the observation as the env gives it ("none", the paper's), or each bounded
     # dimension of the observation Box mapped affinely onto [-1, 1] ("box"; unbounded ones unchanged)
     observation_scaling: Literal["none", "box"] = "none"
+    # input features computed from the observation (agents.ddpg.features): "none" (the paper's) feeds the
+    # observation as it is; "free_kick_egocentric" appends the ball, its velocity, the posts and the
+    # defender in each attacker's own frame
+    observation_features: Literal["none", "free_kick_egocentric"] = "none"
 
     def validate(self) -> None:
         """Every field's type and range (:func:`agents.config.check_params`), then what one field alone
@@ -108,6 +113,11 @@ class Config:
             raise ValueError(f"n_step ({self.n_step}) must not exceed buffer_size ({self.buffer_size})")
         if self.target_noise > 0.0 and self.target_noise_clip == 0.0:
             raise ValueError("target_noise_clip must be positive when target_noise > 0 (a zero clip removes the noise)")
+        if self.observation_features != "none" and self.observation_scaling != "none":
+            raise ValueError(
+                f"observation_features={self.observation_features!r} reads the observation in the env's units: "
+                "use it with observation_scaling: none"
+            )
         if self.prioritized and self.priority_eps == 0.0:
             raise ValueError(
                 "priority_eps must be positive with prioritized replay (a row of zero error is never drawn)"
@@ -135,7 +145,16 @@ class DDPGLearner(Learner):
         self.name, self.config = spec.name, config
         self.gamma, self.time_unit = float(config.gamma), config.time_unit
         self.scaling = BoxScaling(spec.action_space)
+        self.features: FeatureMap | None = None
         self.obs_size = int(np.prod(spec.observation_space.shape))
+        if config.observation_features != "none":
+            self.features, reads, feature_size = FEATURES[config.observation_features]
+            if self.obs_size != reads:
+                raise ValueError(
+                    f"learner {spec.name!r}: observation_features={config.observation_features!r} needs "
+                    f"{reads}-value observations, got {self.obs_size}"
+                )
+            self.obs_size = feature_size
         self.action_size = self.scaling.size
         self.obs_centre, self.obs_inverse_half_width = _observation_scaling(spec.observation_space, config)
         init_seed, explore_seed, replay_seed = (
@@ -216,7 +235,9 @@ class DDPGLearner(Learner):
     # -- acting -------------------------------------------------------------------------------------
     def _input(self, obs: Any, copy: bool = False) -> np.ndarray:
         """An observation as the networks see it: flat float32, scaled if ``observation_scaling`` says so
-        (a new array then; ``copy`` asks for one in any case)."""
+        and mapped if ``observation_features`` does (a new array then; ``copy`` asks for one in any case)."""
+        if self.features is not None:
+            return self.features(np.asarray(obs, dtype=np.float32).reshape(-1))
         flat = (np.array if copy else np.asarray)(obs, dtype=np.float32).reshape(-1)
         if self.obs_centre is None:
             return flat

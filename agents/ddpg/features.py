@@ -1,0 +1,80 @@
+"""Input features: what the DDPG networks see, computed from the observation and nothing else.
+
+The default (``observation_features: none``) feeds the observation as the env gives it, as the paper
+did. ``free_kick_egocentric`` adds, for the free kick's 18-value observation, the geometry a kick
+depends on in each attacker's own frame. The free kick's kick zone is a region *in front of the robot*
+(within ``kick_reach`` of its edge and ``kick_cone`` of its heading), so whether a kick can hit is a
+rotation of the world coordinates away from a simple box; a 64-48-32 ReLU network has to learn that
+rotation from the raw ``(x, y, theta)`` values, and the angle's jump at +-pi on top. The features hand it
+the rotated values instead. They are a deterministic function of the same 18 values (no information
+the observation lacks, no state the env hides), so the task is the paper's; only the learner's input
+layer changes.
+
+``free_kick_egocentric`` keeps the 18 values and appends, for the observing attacker and then its
+teammate (pose ``(x, y, theta)``):
+
+- ``cos theta, sin theta`` (2)
+- the ball's position and velocity in the robot's frame, forward then left (4)
+- the distance from the robot's centre to the ball (1)
+- the goal's left post, right post and the defender in the robot's frame (6)
+
+That is 13 per attacker, 44 values in all. The goal posts are the default field's (``HalfField()``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from marl_envs.core.soccer_field import HalfField
+
+FeatureMap = Callable[[np.ndarray], np.ndarray]
+
+FREE_KICK_OBS_SIZE = 18
+_FIELD = HalfField()
+_POSTS = np.array([_FIELD.left_post, _FIELD.right_post], dtype=np.float64)
+
+
+def _in_frame(points: np.ndarray, pose: np.ndarray, translate: bool = True) -> np.ndarray:
+    """``points`` (``(..., k, 2)``) in the frame of ``pose`` (``(..., 3)``): forward, left."""
+    cos, sin = np.cos(pose[..., 2])[..., None], np.sin(pose[..., 2])[..., None]
+    d = points - pose[..., None, :2] if translate else points
+    return np.stack([d[..., 0] * cos + d[..., 1] * sin, -d[..., 0] * sin + d[..., 1] * cos], axis=-1)
+
+
+def free_kick_egocentric(obs: np.ndarray) -> np.ndarray:
+    """The 18 values followed by 13 egocentric values for each attacker (module docstring), float32.
+
+    Accepts one observation (18,) or a batch (n, 18).
+    """
+    obs = np.asarray(obs, dtype=np.float64)
+    if obs.shape[-1] != FREE_KICK_OBS_SIZE:
+        raise ValueError(
+            f"observation_features 'free_kick_egocentric' needs the free kick's {FREE_KICK_OBS_SIZE}-value "
+            f"observation, got one of shape {obs.shape}"
+        )
+    ball, ball_velocity, defender = obs[..., 6:8], obs[..., 8:10], obs[..., 10:12]
+    parts = [obs]
+    for pose in (obs[..., 0:3], obs[..., 3:6]):
+        landmarks = np.concatenate(
+            [ball[..., None, :], np.broadcast_to(_POSTS, (*obs.shape[:-1], 2, 2)), defender[..., None, :]], axis=-2
+        )
+        local = _in_frame(landmarks, pose)
+        velocity = _in_frame(ball_velocity[..., None, :], pose, translate=False)
+        parts += [
+            np.cos(pose[..., 2:3]),
+            np.sin(pose[..., 2:3]),
+            local[..., 0, :],
+            velocity[..., 0, :],
+            np.linalg.norm(ball - pose[..., :2], axis=-1, keepdims=True),
+            local[..., 1:, :].reshape(*obs.shape[:-1], 6),
+        ]
+    return np.concatenate(parts, axis=-1).astype(np.float32)
+
+
+# Names a config may use (a config names a map, it never imports code): the map, the observation size
+# it reads and the feature size it gives.
+FEATURES: dict[str, tuple[FeatureMap, int, int]] = {
+    "free_kick_egocentric": (free_kick_egocentric, FREE_KICK_OBS_SIZE, FREE_KICK_OBS_SIZE + 2 * 13),
+}
