@@ -15,6 +15,7 @@ LEARNERS: dict[str, str] = {
     "scripted": "agents.scripted_learner",
     "grawolf": "agents.grawolf",
     "ddpg": "agents.ddpg",
+    "sac": "agents.sac",
 }
 
 

@@ -1,0 +1,346 @@
+"""The SAC learner: soft actor-critic (Haarnoja et al. 2018) with an automatically tuned temperature.
+
+Mapped like :mod:`agents.ddpg`: one learner on both attackers is IL with a shared actor-critic, one
+learner with ``joint: true`` is a JAL over the concatenated action Boxes. Per update, on a mini-batch
+from the replay buffer (``u`` the actor's squashed sample in the unit cube, the action Box mapped onto
+``[0, 1]^n`` as in DDPG):
+
+1. target ``y = r + gamma ** elapsed * (1 - terminated) * (min(Q'_1, Q'_2)(s', u') - alpha * log pi(u'|s'))``
+   with ``u' ~ pi(.|s')`` (there is no target actor, as in SAC);
+2. one Adam step of each critic on ``mean(w * (Q_k(s, a) - y) ** 2)`` (``w``: importance weights with
+   prioritized replay, else 1);
+3. one Adam step of the actor on ``mean(alpha * log pi(u|s) - min(Q_1, Q_2)(s, u))``, ``u`` a
+   reparameterised sample;
+4. one Adam step of ``log alpha`` on ``-mean(log alpha * (log pi(u|s) + target_entropy))``;
+5. ``theta' <- tau * theta + (1 - tau) * theta'`` for the two target critics.
+
+The actor is a dense ReLU network with ``2 n`` linear outputs, the mean and the log standard deviation
+(clamped to ``[-20, 2]``) of a Gaussian whose ``tanh`` is mapped onto ``[0, 1]``; ``log pi`` carries the
+``tanh`` correction ``-sum log(1 - tanh(x) ** 2)``, and like Stable-Baselines3 leaves out the constant of
+the affine map onto the Box (it moves every log-probability by the same amount). Acting with
+``explore=True`` draws from the policy (the exploration); ``explore=False`` takes ``tanh(mean)``.
+
+Every random draw comes from generators seeded by ``LearnerSpec.seed``: the initial weights, the acting
+samples (numpy) and the update's samples (a torch generator), so a seed fixes the learning curve.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+import torch
+from gymnasium import spaces
+
+from agents.base import Learner, LearnerSpec, Stats, Transition, generator_state, restore_generator
+from agents.config import check_params, param
+from agents.ddpg.actions import BoxScaling
+from agents.ddpg.features import FEATURES, FeatureMap
+from agents.ddpg.networks import MLP, soft_update
+from agents.ddpg.nstep import NStepWindows
+from agents.ddpg.prioritized import PrioritizedSampler
+from agents.ddpg.replay import ReplayBuffer
+
+LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
+
+
+@dataclass
+class Config:
+    """SAC hyperparameters. Where the free-kick paper's Table 1 has a value (networks, gamma, learning
+    rates, tau, replay size) it is the default; the rest are Stable-Baselines3's ``SAC`` defaults."""
+
+    hidden_sizes: tuple[int, ...] = (64, 48, 32)  # ReLU hidden layers of the actor and of each critic
+    gamma: float = param(0.9, low=0.0, high=1.0)  # discount per time unit (per 1-s step on the free kick)
+    time_unit: Literal["steps", "seconds", "auto"] = "steps"  # what the exponent of gamma ** elapsed counts
+    actor_lr: float = param(1e-3, low=0.0)  # Adam step size of the actor
+    critic_lr: float = param(1e-3, low=0.0)  # Adam step size of the critics
+    alpha_lr: float = param(1e-3, low=0.0)  # Adam step size of log alpha (the entropy weight)
+    initial_alpha: float = param(1.0, low=0.0)  # the entropy weight at the start (SB3's "auto_1.0")
+    # the entropy the temperature steers toward, per action dimension (nats): -1 is SB3's "auto" (-n in all)
+    target_entropy_per_dim: float = -1.0
+    tau: float = param(0.01, low=0.0, high=1.0)  # soft target update of the critics
+    buffer_size: int = param(100_000, low=1)  # replay capacity in transitions
+    batch_size: int = param(1024, low=1)  # transitions per mini-batch
+    learning_starts: int = param(4000, low=0)  # no update until the buffer holds this many transitions
+    updates_per_episode: int = param(4, low=0)  # mini-batch updates after each training episode
+    updates_per_step: int = param(0, low=0)  # mini-batch updates after each env step of a training episode
+    n_step: int = param(1, low=1)  # transitions summed into one target (per agent), gamma ** their durations
+    prioritized: bool = False  # proportional prioritized replay (sum-tree) instead of uniform draws
+    priority_alpha: float = param(0.6, low=0.0, high=1.0)  # prioritized: P(i) ~ p_i ** alpha
+    priority_beta: float = param(0.4, low=0.0, high=1.0)  # prioritized: importance-weight exponent at the start
+    priority_beta_updates: int = param(0, low=0)  # prioritized: updates over which beta rises to 1; 0: constant
+    priority_eps: float = param(1e-6, low=0.0)  # prioritized: p_i = |TD error| + priority_eps
+    observation_features: Literal["none", "free_kick_egocentric"] = "none"  # as ddpg's (agents.ddpg.features)
+    torch_threads: int = param(1, low=0)  # torch.set_num_threads at build (process-wide); 0: leave it
+
+    def validate(self) -> None:
+        """Every field's type and range, then the combinations that make no sense (each names its key)."""
+        self.hidden_sizes = tuple(self.hidden_sizes)
+        if not self.hidden_sizes or any(
+            isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in self.hidden_sizes
+        ):
+            raise ValueError(f"hidden_sizes must be a non-empty list of positive ints, got {list(self.hidden_sizes)}")
+        check_params(self)
+        if self.tau == 0.0:
+            raise ValueError("tau must be positive (tau = 0 never moves the target critics)")
+        if self.initial_alpha == 0.0:
+            raise ValueError("initial_alpha must be positive (the temperature is learned as log alpha)")
+        if self.learning_starts > self.buffer_size:
+            raise ValueError(f"learning_starts ({self.learning_starts}) must not exceed buffer_size ({self.buffer_size})")
+        if self.n_step > self.buffer_size:
+            raise ValueError(f"n_step ({self.n_step}) must not exceed buffer_size ({self.buffer_size})")
+        if self.prioritized and self.priority_eps == 0.0:
+            raise ValueError("priority_eps must be positive with prioritized replay (a row of zero error is never drawn)")
+
+
+class SACLearner(Learner):
+    """Soft actor-critic over a bounded ``Box`` action space, from a replay buffer (module docstring)."""
+
+    def __init__(self, spec: LearnerSpec, config: Config) -> None:
+        if not isinstance(spec.observation_space, spaces.Box):
+            raise TypeError(f"learner {spec.name!r}: SAC needs a Box observation space, got {spec.observation_space}")
+        try:
+            config.validate()
+        except (TypeError, ValueError) as err:
+            raise type(err)(f"learner {spec.name!r}: {err}") from err
+        if config.torch_threads:
+            torch.set_num_threads(config.torch_threads)
+        self.name, self.config = spec.name, config
+        self.gamma, self.time_unit = float(config.gamma), config.time_unit
+        self.scaling = BoxScaling(spec.action_space)
+        self.obs_size = int(np.prod(spec.observation_space.shape))
+        self.features: FeatureMap | None = None
+        if config.observation_features != "none":
+            self.features, reads, feature_size = FEATURES[config.observation_features]
+            if self.obs_size != reads:
+                raise ValueError(
+                    f"learner {spec.name!r}: observation_features={config.observation_features!r} needs "
+                    f"{reads}-value observations, got {self.obs_size}"
+                )
+            self.obs_size = feature_size
+        n = self.action_size = self.scaling.size
+        self.target_entropy = float(config.target_entropy_per_dim) * n
+        init_seed, explore_seed, replay_seed, sample_seed = (
+            np.random.SeedSequence(spec.seed.entropy, spawn_key=(*spec.seed.spawn_key, k)) for k in range(4)
+        )
+        init_rng = np.random.default_rng(init_seed)
+        self.explore_rng = np.random.default_rng(explore_seed)
+        self.replay_rng = np.random.default_rng(replay_seed)
+        self.sample_rng = torch.Generator().manual_seed(int(sample_seed.generate_state(1, np.uint64)[0]))
+
+        hidden = config.hidden_sizes
+        self.actor = MLP(self.obs_size, 2 * n, hidden, "linear", init_rng)
+        self.critics = [MLP(self.obs_size + n, 1, hidden, "linear", init_rng) for _ in range(2)]
+        self.target_critics = [copy.deepcopy(c).requires_grad_(False) for c in self.critics]
+        self.log_alpha = torch.tensor(math.log(config.initial_alpha), dtype=torch.float32, requires_grad=True)
+        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
+        self.critic_optimizers = [torch.optim.Adam(c.parameters(), lr=config.critic_lr) for c in self.critics]
+        self.alpha_optimizer = torch.optim.Adam([self.log_alpha], lr=config.alpha_lr)
+        self._critic_params = [p for c in self.critics for p in c.parameters()]
+        self._target_params = [p for c in self.target_critics for p in c.parameters()]
+
+        self.buffer = ReplayBuffer(config.buffer_size, self.obs_size, n)
+        self.sampler = None
+        if config.prioritized:
+            self.sampler = PrioritizedSampler(
+                config.buffer_size,
+                config.priority_alpha,
+                config.priority_beta,
+                config.priority_beta_updates,
+                config.priority_eps,
+            )
+        self.nstep = NStepWindows(config.n_step, self.gamma, self._store) if config.n_step > 1 else None
+        self.agents = tuple(spec.agents)
+        self.updates = 0
+        self.transitions = 0
+
+    # -- acting -------------------------------------------------------------------------------------
+    def _input(self, obs: Any) -> np.ndarray:
+        flat = np.asarray(obs, dtype=np.float32).reshape(-1)
+        return self.features(flat) if self.features is not None else np.array(flat)
+
+    def act(self, agent: str, obs: Any, explore: bool = True) -> np.ndarray:
+        out = self.actor.act_numpy(self._input(obs))
+        mean, log_std = out[: self.action_size], np.clip(out[self.action_size :], LOG_STD_MIN, LOG_STD_MAX)
+        x = mean + np.exp(log_std) * self.explore_rng.standard_normal(self.action_size) if explore else mean
+        return self.scaling.to_env((np.tanh(x) + 1.0) / 2.0)
+
+    @property
+    def alpha(self) -> float:
+        return float(self.log_alpha.detach().exp())
+
+    # -- learning -----------------------------------------------------------------------------------
+    def observe(self, transition: Transition) -> Stats:
+        row = (
+            self._input(transition.obs),
+            self.scaling.to_unit(transition.action),
+            float(transition.reward),
+            self._input(transition.next_obs),
+            float(transition.elapsed),
+            bool(transition.terminated),
+            bool(transition.truncated),
+        )
+        if self.nstep is None:
+            self._store(*row)
+        else:
+            self.nstep.push(transition.agent, row)
+        self.transitions += 1
+        return {}
+
+    def _store(self, *transition: Any) -> None:
+        row = self.buffer.position
+        self.buffer.add(*transition)
+        if self.sampler is not None:
+            self.sampler.added(row)
+
+    def start_episode(self, agents: typing.Sequence[str]) -> None:
+        if self.nstep is not None:
+            self.nstep.flush()
+
+    def end_step(self) -> Stats:
+        return self._train(self.config.updates_per_step)
+
+    def end_episode(self) -> Stats:
+        if self.nstep is not None:
+            self.nstep.flush()
+        return self._train(self.config.updates_per_episode)
+
+    def _train(self, count: int) -> Stats:
+        if count == 0 or len(self.buffer) < max(self.config.learning_starts, 1):
+            return {}
+        totals = {"critic_loss": 0.0, "actor_q": 0.0, "entropy": 0.0}
+        for _ in range(count):
+            weights = None
+            if self.sampler is None:
+                indices = self.buffer.sample_indices(self.replay_rng, self.config.batch_size)
+            else:
+                size = len(self.buffer)
+                indices, weights = self.sampler.sample(self.replay_rng, size, self.config.batch_size, self.updates)
+            self.updates += 1
+            result = self._update(self.buffer.gather(indices), weights)
+            if self.sampler is not None:
+                self.sampler.update(indices, result.pop("td_error"))
+            for key in totals:
+                totals[key] += result[key]
+        stats = {key: value / count for key, value in totals.items()}
+        return {**stats, "alpha": self.alpha, "updates": float(self.updates)}
+
+    def _sample(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """A reparameterised action in the unit cube and its log-probability (tanh-corrected), per row."""
+        out = self.actor(obs)
+        mean, log_std = out[:, : self.action_size], out[:, self.action_size :].clamp(LOG_STD_MIN, LOG_STD_MAX)
+        std = log_std.exp()
+        noise = torch.randn(mean.shape, generator=self.sample_rng)
+        x = mean + std * noise
+        # log N(x; mean, std) - log(1 - tanh(x)^2), summed over the action's dimensions; the stable form of
+        # log(1 - tanh(x)^2) = 2 (log 2 - x - softplus(-2x)).
+        log_prob = (-0.5 * noise.square() - log_std - 0.5 * math.log(2 * math.pi)).sum(1)
+        log_prob = log_prob - (2.0 * (math.log(2.0) - x - torch.nn.functional.softplus(-2.0 * x))).sum(1)
+        return (torch.tanh(x) + 1.0) / 2.0, log_prob
+
+    def _update(self, batch: torch.Tensor, weights: torch.Tensor | None) -> dict[str, Any]:
+        b = self.buffer
+        obs, obs_action, next_obs = batch[:, b.obs_columns], batch[:, b.obs_action_columns], batch[:, b.next_obs_columns]
+        reward, elapsed, terminated = batch[:, b.reward_column], batch[:, b.elapsed_column], batch[:, b.terminated_column]
+        alpha = self.log_alpha.detach().exp()
+        with torch.no_grad():
+            next_action, next_log_prob = self._sample(next_obs)
+            next_input = torch.cat([next_obs, next_action], dim=1)
+            q_next = torch.minimum(*(t(next_input).squeeze(1) for t in self.target_critics))
+            target = reward + torch.pow(self.gamma, elapsed) * (1.0 - terminated) * (q_next - alpha * next_log_prob)
+        losses, td_error = [], None
+        for critic, optimizer in zip(self.critics, self.critic_optimizers, strict=True):
+            error = critic(obs_action).squeeze(1) - target
+            loss = error.square().mean() if weights is None else (weights * error.square()).mean()
+            if td_error is None:
+                td_error = error.detach().abs()
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            losses.append(float(loss.detach()))
+
+        for critic in self.critics:
+            critic.requires_grad_(False)
+        action, log_prob = self._sample(obs)
+        critic_input = torch.cat([obs, action], dim=1)
+        q = torch.minimum(*(c(critic_input).squeeze(1) for c in self.critics))
+        actor_loss = (alpha * log_prob - q).mean()
+        self.actor_optimizer.zero_grad()
+        actor_loss.backward()
+        self.actor_optimizer.step()
+        for critic in self.critics:
+            critic.requires_grad_(True)
+
+        alpha_loss = -(self.log_alpha * (log_prob.detach() + self.target_entropy)).mean()
+        self.alpha_optimizer.zero_grad()
+        alpha_loss.backward()
+        self.alpha_optimizer.step()
+        soft_update(self._target_params, self._critic_params, self.config.tau)
+        return {
+            "critic_loss": sum(losses) / 2,
+            "actor_q": float(q.detach().mean()),
+            "entropy": float(-log_prob.detach().mean()),
+            "td_error": td_error,
+        }
+
+    # -- state ----------------------------------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        def weights(net: torch.nn.Module) -> dict[str, torch.Tensor]:
+            return {key: value.clone() for key, value in net.state_dict().items()}
+
+        state = {
+            "actor": weights(self.actor),
+            "critics": [weights(c) for c in self.critics],
+            "target_critics": [weights(c) for c in self.target_critics],
+            "log_alpha": float(self.log_alpha.detach()),
+            "actor_optimizer": copy.deepcopy(self.actor_optimizer.state_dict()),
+            "critic_optimizers": [copy.deepcopy(o.state_dict()) for o in self.critic_optimizers],
+            "alpha_optimizer": copy.deepcopy(self.alpha_optimizer.state_dict()),
+            "buffer": self.buffer.state_dict(),
+            "explore_rng": generator_state(self.explore_rng),
+            "replay_rng": generator_state(self.replay_rng),
+            "sample_rng": self.sample_rng.get_state(),
+            "updates": self.updates,
+            "transitions": self.transitions,
+        }
+        if self.sampler is not None:
+            state["priorities"] = self.sampler.state_dict(len(self.buffer))
+        if self.nstep is not None:
+            state["nstep_windows"] = self.nstep.state_dict()
+        return state
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        try:
+            self.actor.load_state_dict(state["actor"])
+            for nets, key in ((self.critics, "critics"), (self.target_critics, "target_critics")):
+                for net, weights in zip(nets, state[key], strict=True):
+                    net.load_state_dict(weights)
+            with torch.no_grad():
+                self.log_alpha.fill_(float(state["log_alpha"]))
+            self.actor_optimizer.load_state_dict(copy.deepcopy(state["actor_optimizer"]))
+            for optimizer, saved in zip(self.critic_optimizers, state["critic_optimizers"], strict=True):
+                optimizer.load_state_dict(copy.deepcopy(saved))
+            self.alpha_optimizer.load_state_dict(copy.deepcopy(state["alpha_optimizer"]))
+            self.buffer.load_state_dict(state["buffer"])
+            restore_generator(self.explore_rng, state["explore_rng"])
+            restore_generator(self.replay_rng, state["replay_rng"])
+            self.sample_rng.set_state(torch.as_tensor(state["sample_rng"], dtype=torch.uint8))
+            self.updates, self.transitions = int(state["updates"]), int(state["transitions"])
+            if self.sampler is not None:
+                self.sampler.load_state_dict(state["priorities"])
+            if self.nstep is not None:
+                self.nstep.load_state_dict(state["nstep_windows"])
+        except KeyError as err:
+            raise ValueError(f"learner {self.name!r}: the state has no {err} (saved by another learner?)") from err
+        except RuntimeError as err:  # torch's shape mismatch
+            raise ValueError(f"learner {self.name!r}: weights do not fit this config: {err}") from err
+
+
+def build(spec: LearnerSpec, config: Config) -> SACLearner:
+    """The learner for ``spec``; the registry's entry point for type ``sac``."""
+    return SACLearner(spec, config)
