@@ -368,8 +368,17 @@ class Runner:
                 return c.learner
         raise ValueError(f"no learner {name!r}; the run has {[c.name for c in self.controllers]}")
 
-    def play(self, seed: int, learn: bool, explore: bool | None = None, reward_at: str | None = None) -> EpisodeResult:
+    def play(
+        self,
+        seed: int,
+        learn: bool,
+        explore: bool | None = None,
+        reward_at: str | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> EpisodeResult:
         """One episode from ``env.reset(seed=seed)``; learners update only if ``learn`` (and not frozen).
+
+        ``options``: passed on to ``env.reset`` (a start curriculum's scenario); None passes none.
 
         ``explore`` (default: ``learn``) is passed to ``act``; in a learning episode frozen learners act
         with ``explore=False``. The loop is the module docstring's pseudocode.
@@ -377,7 +386,7 @@ class Runner:
         env = self.env
         explore = learn if explore is None else explore
         at_end = (reward_at or self.config.train.reward_at) == "end"
-        obs, infos = env.reset(seed=seed)
+        obs, infos = env.reset(seed=seed) if options is None else env.reset(seed=seed, options=options)
         has_dt = bool(infos) and all("dt" in infos[a] for a in infos)
         learning = self.learning if learn else []
         self._start_episode(has_dt, learning, explore, learn)

@@ -4,7 +4,9 @@ evaluation schedule, the metrics record, checkpoints, resume and the progress di
 The loop (:meth:`Trainer.run`)::
 
     while episode < train.episodes:
-        result = runner.play(episode_seed(seed, episode), learn=True)    # agents/runner.py
+        seed = episode_seed(run seed, episode)
+        result = runner.play(seed, learn=True,                           # agents/runner.py
+                             options=curriculum.options(seed))           # agents/curriculum.py (if any)
         record the episode's row                                         # agents/run_dir.py
         every eval.every episodes: evaluate (exploration off) and record the row
         every checkpoint.every episodes, at keep_at and at the end: save a checkpoint
@@ -38,6 +40,7 @@ from agents.config import (
     run_config_from_dict,
     to_dict,
 )
+from agents.curriculum import StartCurriculum
 from agents.env_factory import make_env
 from agents.loggers import open_loggers
 from agents.progress import Progress, RecentMetrics, progress_mode
@@ -129,6 +132,7 @@ class Trainer:
         self.run_dir = Path(run_dir) if run_dir is not None else None
         self.base_dir = Path(base_dir) if base_dir is not None else None
         self.runner = Runner(config, base_dir=self.base_dir)
+        self.curriculum = StartCurriculum(config.train.curriculum, config.train.curriculum_share, self.runner.env)
         self.episode = 0
         self.history: Sequence[dict[str, Any]] = (
             [] if self.run_dir is None else RunHistory(self.run_dir / "metrics.jsonl")
@@ -307,9 +311,13 @@ class Trainer:
             with self._catch_interrupt():
                 while self.episode < total:
                     seed = episode_seed(config.seed, self.episode)
-                    result = self.runner.play(seed, learn=True)
+                    options = self.curriculum.options(seed)
+                    result = self.runner.play(seed, learn=True, options=options)
                     self.episode += 1
-                    self._record(episode_row(self.episode, seed, result))
+                    row = episode_row(self.episode, seed, result)
+                    if self.curriculum.draw is not None:  # which start it was, for counting real-start goals
+                        row["start"] = "env" if options is None else self.curriculum.name
+                    self._record(row)
                     if config.eval.every and self.episode % config.eval.every == 0:
                         self.evaluate_now()
                     last = self.episode == total

@@ -91,11 +91,15 @@ class Config:
         if self.initial_alpha == 0.0:
             raise ValueError("initial_alpha must be positive (the temperature is learned as log alpha)")
         if self.learning_starts > self.buffer_size:
-            raise ValueError(f"learning_starts ({self.learning_starts}) must not exceed buffer_size ({self.buffer_size})")
+            raise ValueError(
+                f"learning_starts ({self.learning_starts}) must not exceed buffer_size ({self.buffer_size})"
+            )
         if self.n_step > self.buffer_size:
             raise ValueError(f"n_step ({self.n_step}) must not exceed buffer_size ({self.buffer_size})")
         if self.prioritized and self.priority_eps == 0.0:
-            raise ValueError("priority_eps must be positive with prioritized replay (a row of zero error is never drawn)")
+            raise ValueError(
+                "priority_eps must be positive with prioritized replay (a row of zero error is never drawn)"
+            )
 
 
 class SACLearner(Learner):
@@ -245,8 +249,16 @@ class SACLearner(Learner):
 
     def _update(self, batch: torch.Tensor, weights: torch.Tensor | None) -> dict[str, Any]:
         b = self.buffer
-        obs, obs_action, next_obs = batch[:, b.obs_columns], batch[:, b.obs_action_columns], batch[:, b.next_obs_columns]
-        reward, elapsed, terminated = batch[:, b.reward_column], batch[:, b.elapsed_column], batch[:, b.terminated_column]
+        obs, obs_action, next_obs = (
+            batch[:, b.obs_columns],
+            batch[:, b.obs_action_columns],
+            batch[:, b.next_obs_columns],
+        )
+        reward, elapsed, terminated = (
+            batch[:, b.reward_column],
+            batch[:, b.elapsed_column],
+            batch[:, b.terminated_column],
+        )
         alpha = self.log_alpha.detach().exp()
         with torch.no_grad():
             next_action, next_log_prob = self._sample(next_obs)

@@ -498,3 +498,55 @@ def test_observation_scaling_none_is_the_paper_path():
     with pytest.raises(ValueError, match=r"observation_scaling: expected one of \['none', 'box'\]"):
         build(spec(), small(observation_scaling="unit"))
     assert build(spec(), small()).obs_centre is None
+
+
+# -- input features ------------------------------------------------------------------------------
+def free_kick_observation() -> np.ndarray:
+    obs = np.zeros(18, np.float32)
+    obs[0:3] = [1.0, 1.0, math.pi / 2]  # own pose: facing +y
+    obs[3:6] = [2.0, -2.5, 0.0]  # teammate: facing +x
+    obs[6:8], obs[8:10], obs[10:12] = [1.0, 2.0], [0.0, 1.0], [1.5, 1.5]  # ball, its velocity, defender
+    return obs
+
+
+def test_free_kick_egocentric_features_by_hand():
+    from agents.ddpg.features import free_kick_egocentric
+
+    obs = free_kick_observation()
+    features = free_kick_egocentric(obs)
+    assert features.shape == (44,) and features.dtype == np.float32
+    np.testing.assert_array_equal(features[:18], obs)
+    # Own frame (heading +y): forward is +y, left is -x. Ball 1 m ahead, rolling away at 1 m/s.
+    own = [0, 1, 1, 0, 1, 0, 1, -0.25, -3.5, -1.75, -3.5, 0.5, -0.5]
+    # Teammate's frame (heading +x): the world's axes. Left post (4.5, 0.75) is (2.5, 3.25) away.
+    mate = [1, 0, -1, 4.5, 0, 1, math.hypot(1, 4.5), 2.5, 3.25, 2.5, 1.75, -0.5, 4.0]
+    np.testing.assert_allclose(features[18:31], own, atol=1e-6)
+    np.testing.assert_allclose(features[31:], mate, atol=1e-6)
+    # A batch gives each row's features.
+    batch = np.stack([obs, np.roll(obs, 1)])
+    np.testing.assert_array_equal(free_kick_egocentric(batch)[1], free_kick_egocentric(batch[1]))
+
+
+def test_observation_features_feed_the_networks_and_the_buffer():
+    from agents.ddpg.features import free_kick_egocentric
+
+    space = spaces.Box(-10, 10, (18,))
+    learner_spec = LearnerSpec("team", ("a",), space, spaces.Box(0, 1, (2,)), np.random.SeedSequence(0))
+    learner = build(learner_spec, small(observation_features="free_kick_egocentric"))
+    assert learner.actor.in_size == 44 and learner.critic.in_size == 46
+    obs = free_kick_observation()
+    np.testing.assert_array_equal(learner._input(obs), free_kick_egocentric(obs))
+    learner.observe(Transition("a", obs, np.array([0.2, 0.8], np.float32), 1.0, obs[::-1].copy(), 1.0, True, False))
+    learner.end_episode()
+    stored = learner.buffer.storage.numpy()[0]
+    np.testing.assert_array_equal(stored[learner.buffer.obs_columns], free_kick_egocentric(obs))
+    np.testing.assert_array_equal(stored[learner.buffer.next_obs_columns], free_kick_egocentric(obs[::-1].copy()))
+
+
+def test_observation_features_refuse_what_they_cannot_read():
+    with pytest.raises(ValueError, match=r"learner 'ddpg'.*'free_kick_egocentric' needs 18-value observations, got 3"):
+        build(spec(), small(observation_features="free_kick_egocentric"))
+    with pytest.raises(ValueError, match=r"observation_features='free_kick_egocentric'.*observation_scaling: none"):
+        small(observation_features="free_kick_egocentric", observation_scaling="box").validate()
+    with pytest.raises(ValueError, match=r"observation_features: expected one of \['none', 'free_kick_egocentric'\]"):
+        build(spec(), small(observation_features="egocentric"))
