@@ -53,6 +53,7 @@ nav:
   - Learners:
       - GraWoLF: agents/grawolf.md
       - DDPG IL/JAL: agents/ddpg.md
+      - SAC IL/JAL: agents/sac.md
       - Scripted players: agents/scripted.md
       - Loading trained policies: agents/loading.md
   - Training: training.md

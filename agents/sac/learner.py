@@ -142,11 +142,13 @@ class SACLearner(Learner):
         self.critics = [MLP(self.obs_size + n, 1, hidden, "linear", init_rng) for _ in range(2)]
         self.target_critics = [copy.deepcopy(c).requires_grad_(False) for c in self.critics]
         self.log_alpha = torch.tensor(math.log(config.initial_alpha), dtype=torch.float32, requires_grad=True)
-        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
-        self.critic_optimizers = [torch.optim.Adam(c.parameters(), lr=config.critic_lr) for c in self.critics]
-        self.alpha_optimizer = torch.optim.Adam([self.log_alpha], lr=config.alpha_lr)
         self._critic_params = [p for c in self.critics for p in c.parameters()]
         self._target_params = [p for c in self.target_critics for p in c.parameters()]
+        # Fused Adam (one kernel per step). Both critics share one optimiser and one backward pass of the
+        # summed losses: Adam works parameter by parameter, so this is exactly two separate steps.
+        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr, fused=True)
+        self.critic_optimizer = torch.optim.Adam(self._critic_params, lr=config.critic_lr, fused=True)
+        self.alpha_optimizer = torch.optim.Adam([self.log_alpha], lr=config.alpha_lr)
 
         self.buffer = ReplayBuffer(config.buffer_size, self.obs_size, n)
         self.sampler = None
@@ -265,16 +267,12 @@ class SACLearner(Learner):
             next_input = torch.cat([next_obs, next_action], dim=1)
             q_next = torch.minimum(*(t(next_input).squeeze(1) for t in self.target_critics))
             target = reward + torch.pow(self.gamma, elapsed) * (1.0 - terminated) * (q_next - alpha * next_log_prob)
-        losses, td_error = [], None
-        for critic, optimizer in zip(self.critics, self.critic_optimizers, strict=True):
-            error = critic(obs_action).squeeze(1) - target
-            loss = error.square().mean() if weights is None else (weights * error.square()).mean()
-            if td_error is None:
-                td_error = error.detach().abs()
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-            losses.append(float(loss.detach()))
+        errors = [critic(obs_action).squeeze(1) - target for critic in self.critics]
+        td_error = errors[0].detach().abs()
+        losses = [e.square().mean() if weights is None else (weights * e.square()).mean() for e in errors]
+        self.critic_optimizer.zero_grad()
+        (losses[0] + losses[1]).backward()
+        self.critic_optimizer.step()
 
         for critic in self.critics:
             critic.requires_grad_(False)
@@ -288,13 +286,13 @@ class SACLearner(Learner):
         for critic in self.critics:
             critic.requires_grad_(True)
 
-        alpha_loss = -(self.log_alpha * (log_prob.detach() + self.target_entropy)).mean()
-        self.alpha_optimizer.zero_grad()
-        alpha_loss.backward()
+        # The temperature's loss -mean(log alpha * (log pi + target)) has the gradient -mean(log pi + target)
+        # with respect to log alpha: set it directly rather than run autograd for one scalar.
+        self.log_alpha.grad = -(log_prob.detach().mean() + self.target_entropy).reshape(())
         self.alpha_optimizer.step()
         soft_update(self._target_params, self._critic_params, self.config.tau)
         return {
-            "critic_loss": sum(losses) / 2,
+            "critic_loss": float(losses[0].detach() + losses[1].detach()) / 2,
             "actor_q": float(q.detach().mean()),
             "entropy": float(-log_prob.detach().mean()),
             "td_error": td_error,
@@ -311,7 +309,7 @@ class SACLearner(Learner):
             "target_critics": [weights(c) for c in self.target_critics],
             "log_alpha": float(self.log_alpha.detach()),
             "actor_optimizer": copy.deepcopy(self.actor_optimizer.state_dict()),
-            "critic_optimizers": [copy.deepcopy(o.state_dict()) for o in self.critic_optimizers],
+            "critic_optimizer": copy.deepcopy(self.critic_optimizer.state_dict()),
             "alpha_optimizer": copy.deepcopy(self.alpha_optimizer.state_dict()),
             "buffer": self.buffer.state_dict(),
             "explore_rng": generator_state(self.explore_rng),
@@ -335,8 +333,7 @@ class SACLearner(Learner):
             with torch.no_grad():
                 self.log_alpha.fill_(float(state["log_alpha"]))
             self.actor_optimizer.load_state_dict(copy.deepcopy(state["actor_optimizer"]))
-            for optimizer, saved in zip(self.critic_optimizers, state["critic_optimizers"], strict=True):
-                optimizer.load_state_dict(copy.deepcopy(saved))
+            self.critic_optimizer.load_state_dict(copy.deepcopy(state["critic_optimizer"]))
             self.alpha_optimizer.load_state_dict(copy.deepcopy(state["alpha_optimizer"]))
             self.buffer.load_state_dict(state["buffer"])
             restore_generator(self.explore_rng, state["explore_rng"])
