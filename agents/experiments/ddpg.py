@@ -86,6 +86,16 @@ PRESETS = {
         },
         "runs/reproduce_ddpg_efficient",
     ),
+    # The same protocol with soft actor-critic (agents/sac) in place of DDPG: the learner that scored in
+    # most runs on this budget (docs/results/ddpg_efficient.md).
+    "sac": Preset(
+        Path("configs/free_kick/reproduce_sac_efficient.yaml"),
+        {
+            "il_config": "configs/free_kick/sac_il_efficient.yaml",
+            "jal_config": "configs/free_kick/sac_jal_efficient.yaml",
+        },
+        "runs/reproduce_sac_efficient",
+    ),
 }
 
 # What the paper reports (Section 2.2), for the table and the docs.
@@ -422,17 +432,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         parser,
         out=None,
         out_help="output directory (default runs/reproduce_ddpg; runs/reproduce_ddpg_efficient with "
-        "--approach efficient)",
-        config_help="the reproduce config (default: the --approach's, configs/free_kick/reproduce_ddpg.yaml or "
-        "reproduce_ddpg_efficient.yaml, if present, else its built-in)",
+        "--approach efficient, runs/reproduce_sac_efficient with --approach sac)",
+        config_help="the reproduce config (default: the --approach's, configs/free_kick/reproduce_ddpg.yaml, "
+        "reproduce_ddpg_efficient.yaml or reproduce_sac_efficient.yaml, if present, else its built-in)",
         config_aliases=("--config",),
     )
     parser.add_argument(
         "--approach",
         choices=tuple(PRESETS),
         default="paper",
-        help="which run configs: the paper's (ddpg_il.yaml, ddpg_jal.yaml; default) or the efficient ones "
-        "(ddpg_il_efficient.yaml, ddpg_jal_efficient.yaml); it picks the default reproduce config and --out",
+        help="which run configs: the paper's (ddpg_il.yaml, ddpg_jal.yaml; default), the efficient DDPG ones "
+        "(ddpg_il_efficient.yaml, ddpg_jal_efficient.yaml) or soft actor-critic's (sac_il_efficient.yaml, "
+        "sac_jal_efficient.yaml); it picks the default reproduce config and --out",
     )
     parser.add_argument("--workers", type=int, default=None, help="runs in parallel (key jobs; default: the config's)")
     parser.add_argument(

@@ -172,3 +172,19 @@ def test_reproduce_ddpg_efficient_end_to_end_on_a_tiny_budget(tmp_path, capsys):
     assert (out / "results.md").read_text() == (out / "table.md").read_text()
     recorded = load_run_config(out / "jal" / "seed_0" / "config.yaml")
     assert recorded.learners["team"].config.n_step == 3  # the efficient config ran, not the paper's
+
+
+def test_the_sac_approach_trains_the_soft_actor_critic_configs(tmp_path, capsys):
+    sac = config_from_args(_parse(["--approach", "sac"]))
+    assert (sac.il_config, sac.jal_config) == (
+        "configs/free_kick/sac_il_efficient.yaml",
+        "configs/free_kick/sac_jal_efficient.yaml",
+    )
+    assert (sac.seeds, sac.episodes, PRESETS["sac"].out) == (list(range(10)), 20_000, "runs/reproduce_sac_efficient")
+    out = tmp_path / "sac"
+    sets = [arg for item in ["seeds=[0]", *TINY[1:]] for arg in ("--set", item)]
+    assert main(["reproduce", "ddpg", "--approach", "sac", "--out", str(out), "--no-plots", *sets]) == 0
+    assert "| JAL | 1 x 4 | 0/1 |" in capsys.readouterr().out
+    for approach in ("il", "jal"):
+        recorded = load_run_config(out / approach / "seed_0" / "config.yaml")
+        assert next(iter(recorded.learners.values())).type == "sac"
