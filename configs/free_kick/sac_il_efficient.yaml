@@ -1,9 +1,10 @@
 # Soft actor-critic (agents/sac) as independent learners (one actor-critic shared by both attackers)
-# on the 2 versus 2 free kick, on the paper's problem: the IL mapping, individual rewards (eq. 9), networks (64-48-32), gamma, learning rates, tau and
-# replay size of ddpg_il.yaml (Table 1), with the DDPG _efficient configs' n-step returns,
-# prioritized replay and 4 x 1024 updates per episode. SAC's squashed-Gaussian samples replace the
-# paper's macro epsilon-greedy exploration, and its entropy term keeps the actor's outputs from
-# collapsing. Validation is the paper's protocol: every 200 episodes, 50 seeded episodes, no exploration.
+# on the 2 versus 2 free kick, on the paper's problem: the IL mapping, individual rewards (eq. 9),
+# networks (64-48-32), gamma, learning rates, tau and replay size of ddpg_il.yaml (Table 1), with
+# the DDPG _efficient configs' n-step returns, prioritized replay and 4 x 1024 updates per episode.
+# SAC's squashed-Gaussian samples replace the paper's macro epsilon-greedy exploration, and its
+# entropy term keeps the actor's outputs from collapsing. Validation is the paper's protocol: every
+# 200 episodes, 50 seeded episodes, no exploration.
 name: sac_il_efficient_free_kick
 seed: 0
 env:
