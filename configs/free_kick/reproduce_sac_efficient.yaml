@@ -4,9 +4,8 @@
 # networks, gamma, learning rates, tau and replay size; n-step 3, prioritized replay, 4 x 1024 updates
 # per episode). docs/results/ddpg_efficient.md has what it measured and why.
 #
-# 20 000 episodes per run: about 13-15 minutes of an idle core per run on the machine the docs were
-# measured on, so the 20 runs, 2 at a time, are about 2.5 hours (the 10 JAL runs alone about 70
-# minutes). Runs resume: rerunning the command continues every run from its newest checkpoint, and a
+# 20 000 episodes per run: 1 131-1 432 CPU seconds per JAL run on the machine the docs were measured
+# on, so the 10 JAL runs, 2 at a time, are about 1.9 hours of both cores (IL about as much again). Runs resume: rerunning the command continues every run from its newest checkpoint, and a
 # larger `episodes` extends finished runs (`--set episodes=50000`). `--backend ray` spreads the runs
 # over a Ray cluster. Its outputs go to runs/reproduce_sac_efficient by default.
 il_config: configs/free_kick/sac_il_efficient.yaml
