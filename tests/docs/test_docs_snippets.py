@@ -322,7 +322,9 @@ def page_runs(tmp_path_factory: pytest.TempPathFactory) -> PageRuns:
 
 
 # -- the tests --------------------------------------------------------------------------------------
-@pytest.mark.parametrize("snippet", SNIPPETS, ids=lambda s: s.id)
+# A page's blocks build on each other: under pytest-xdist (`--dist loadgroup`) they stay on one worker,
+# which runs them in order once, instead of every worker rerunning a page's earlier blocks.
+@pytest.mark.parametrize("snippet", [pytest.param(s, id=s.id, marks=pytest.mark.xdist_group(s.page)) for s in SNIPPETS])
 def test_snippet_runs(snippet: Snippet, page_runs: PageRuns) -> None:
     if snippet.skip:
         pytest.skip(f"marked in {snippet.page}:{snippet.line - 1}: {snippet.skip}")
