@@ -90,7 +90,10 @@ def plot(runs: dict[str, list[tuple[float, float, str]]], path: Path) -> None:
         ax.set_xlim(-1, 46)
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("receiver start x (m)")
-    axes[0][-1].legend(fontsize=7, loc="upper right")
+    # One legend for every outcome any panel shows (a panel's own handles miss the others' outcomes).
+    shown = [o for o in OUTCOMES if any(outcome == o for rows in runs.values() for _, _, outcome in rows)]
+    handles = [plt.Line2D([], [], marker="o", linestyle="", color=colours.get(o, "#757575")) for o in shown]
+    axes[0][-1].legend(handles, shown, fontsize=7, loc="upper right")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

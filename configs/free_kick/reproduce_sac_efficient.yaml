@@ -5,9 +5,11 @@
 # per episode). docs/results/ddpg_efficient.md has what it measured and why.
 #
 # 20 000 episodes per run: 1 131-1 432 CPU seconds per JAL run on the machine the docs were measured
-# on, so the 10 JAL runs, 2 at a time, are about 1.9 hours of both cores (IL about as much again). Runs resume: rerunning the command continues every run from its newest checkpoint, and a
-# larger `episodes` extends finished runs (`--set episodes=50000`). `--backend ray` spreads the runs
-# over a Ray cluster. Its outputs go to runs/reproduce_sac_efficient by default.
+# on, so the 10 JAL runs, 2 at a time, are about 1.9 hours of both cores (IL about as much again).
+# Runs resume: rerunning the command continues every run from its newest checkpoint, and a larger
+# `episodes` extends finished runs (`--set episodes=35000`: 929-1 127 CPU seconds more per JAL run,
+# about 1.5 hours of both cores for the ten). `--backend ray` spreads the runs over a Ray cluster.
+# Its outputs go to runs/reproduce_sac_efficient by default.
 il_config: configs/free_kick/sac_il_efficient.yaml
 jal_config: configs/free_kick/sac_jal_efficient.yaml
 approaches: [il, jal]
