@@ -3,8 +3,9 @@
 The free kick draws two things at every reset: the kicker's angle ``b`` around the ball (uniform in
 [0, 45] degrees; at 0 attacker_0 stands straight behind the ball and faces along the goal line's
 normal, at 45 it faces down the field toward the receiver's side) and the receiver's x on its line
-(uniform in [1, 2] m). This script replays the validation episodes (the paper's protocol: seeds
-1000000, 1000001, ...; exploration off) of each run's newest checkpoint, reads both draws from
+(uniform in [1, 2] m). This script replays the validation episodes (the paper's protocol: the run's
+``eval.seed``, 1000000 in the free-kick configs, then 1000001, ...; exploration off) of each run's newest
+checkpoint, reads both draws from
 attacker_0's first observation, and reports the outcomes per band of ``b``: a table on stdout and,
 with ``--plot``, a scatter of every episode over the two draws, one panel per run.
 
@@ -25,6 +26,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import agents
+from agents.experiments.free_kick_validation import VALIDATION_EPISODES, check_free_kick
 
 OUTCOMES = ("goal", "out", "defender_touch", "keeper_touch", "timeout")
 BANDS = ((0.0, 6.0), (6.0, 12.0), (12.0, 23.0), (23.0, 34.0), (34.0, 45.0))  # kicker angle b, degrees
@@ -36,11 +38,15 @@ def kicker_angle(observation: Sequence[float]) -> float:
     return math.degrees(math.atan2(own_y - ball_y, ball_x - own_x))
 
 
-def replay(run_dir: str, episodes: int, seed: int) -> list[tuple[float, float, str]]:
-    """``(b in degrees, receiver x, outcome)`` of each validation episode of ``run_dir``'s policy."""
+def replay(run_dir: str, episodes: int, seed: int | None = None) -> list[tuple[float, float, str]]:
+    """``(b in degrees, receiver x, outcome)`` of each validation episode of ``run_dir``'s policy.
+
+    Episode ``k`` is reset with ``seed + k``; the default seed is the run's ``eval.seed``, that of its
+    in-training validations (as ``marl validate``)."""
     policies = agents.load(run_dir)
-    if policies.env_id not in ("free_kick", "free_kick_v0"):
-        raise ValueError(f"{run_dir}: a free-kick run is needed, got env {policies.env_id!r}")
+    check_free_kick(policies.env_id, run_dir)
+    if seed is None:
+        seed = policies.config.eval.seed
     env = policies.make_env()
     rows = []
     for k in range(episodes):
@@ -102,8 +108,10 @@ def plot(runs: dict[str, list[tuple[float, float, str]]], path: Path) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="+", help="free-kick run directories (their newest checkpoint plays)")
-    parser.add_argument("--episodes", type=int, default=50, help="validation episodes per run (default 50)")
-    parser.add_argument("--seed", type=int, default=1_000_000, help="first episode seed (default 1000000)")
+    parser.add_argument(
+        "--episodes", type=int, default=VALIDATION_EPISODES, help=f"episodes per run (default {VALIDATION_EPISODES})"
+    )
+    parser.add_argument("--seed", type=int, help="first episode seed (default: each run's eval.seed)")
     parser.add_argument("--plot", type=Path, help="write the scatter of outcomes over the two draws here")
     args = parser.parse_args(argv)
     if args.episodes < 1:

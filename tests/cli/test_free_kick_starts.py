@@ -23,9 +23,10 @@ def starts():
 
 @pytest.mark.parametrize("b_degrees", [0.0, 7.5, 30.0, 45.0])
 def test_the_kicker_angle_is_read_back_from_the_first_observation(starts, b_degrees):
-    b = math.radians(b_degrees)
-    kicker = (1.0 - 0.3 * math.cos(b), 2.0 + 0.3 * math.sin(b), -b)  # the layout's placement, facing the ball
-    observations, _ = FreeKickEnv().reset(seed=3, options={"scenario": {"attacker_0": kicker}})
+    env, b = FreeKickEnv(), math.radians(b_degrees)
+    (ball_x, ball_y), r = env.ball_start, env.kicker_distance
+    kicker = (ball_x - r * math.cos(b), ball_y + r * math.sin(b), -b)  # the layout's placement, facing the ball
+    observations, _ = env.reset(seed=3, options={"scenario": {"attacker_0": kicker}})
     assert starts.kicker_angle(observations["attacker_0"]) == pytest.approx(b_degrees, abs=1e-3)
 
 
@@ -54,7 +55,7 @@ def test_a_trained_run_is_replayed_on_the_validation_seeds(starts, tmp_path, cap
             "--no-plot",
         ]
     )
-    rows = starts.replay(str(run), 3, 1_000_000)
+    rows = starts.replay(str(run), 3)  # from the run's eval.seed, as main() below
     assert len(rows) == 3
     for b, receiver_x, outcome in rows:
         assert 0.0 <= b <= 45.0 and 1.0 <= receiver_x <= 2.0 and outcome in starts.OUTCOMES
@@ -64,3 +65,10 @@ def test_a_trained_run_is_replayed_on_the_validation_seeds(starts, tmp_path, cap
     row = next(line for line in shown.splitlines() if "seed_0 |" in line)
     assert row.endswith(f"| {sum(outcome == 'goal' for _, _, outcome in rows)}/3 |")  # the same 3 episodes
     assert (tmp_path / "starts.png").stat().st_size > 0
+
+
+def test_a_run_of_another_env_is_refused_by_name(starts, tmp_path):
+    run = tmp_path / "circle"
+    marl(["train", "--out", str(run), "--set", "train.episodes=2", "--progress", "off", "--no-plot"])
+    with pytest.raises(ValueError, match="not the free kick"):
+        starts.replay(str(run), 1)
