@@ -70,7 +70,7 @@ class TrainConfig:
     # A start curriculum for training episodes only (agents/curriculum.py): "none" (every episode starts
     # where the env draws it), or a named start draw used for a curriculum_share of the training episodes.
     # It changes the task being trained on; evaluation always uses the env's own starts.
-    curriculum: Literal["none", "free_kick_receiver"] = "none"
+    curriculum: Literal["none", "free_kick_receiver", "free_kick_small_kicker_angle"] = "none"
     curriculum_share: float = param(0.0, low=0.0, high=1.0)  # share of training episodes from the curriculum
 
 

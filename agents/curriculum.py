@@ -18,7 +18,10 @@ import numpy as np
 from agents.schema import ConfigError
 
 # name -> "module:function(rng, env) -> scenario dict" (imported on use; a config names, never imports)
-CURRICULA: dict[str, str] = {"free_kick_receiver": "marl_envs.free_kick.curriculum:receiver_start"}
+CURRICULA: dict[str, str] = {
+    "free_kick_receiver": "marl_envs.free_kick.curriculum:receiver_start",
+    "free_kick_small_kicker_angle": "marl_envs.free_kick.curriculum:small_kicker_angle_start",
+}
 STREAM = 0x5CA7  # the curriculum's stream beside the episode seed
 
 

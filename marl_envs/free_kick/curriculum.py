@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from marl_envs.free_kick.roles import ATTACKER_1
+from marl_envs.free_kick.roles import ATTACKER_0, ATTACKER_1
 
 # Where the ball is placed: the part of the field a pass from the free-kick spot (1, 2) toward the
 # second attacker's start (x in [1, 2], y = -2.5) ends up in, and on toward the goal.
@@ -71,4 +71,26 @@ def receiver_start(rng: np.random.Generator, env: Any) -> dict[str, Any]:
             return scenario
 
 
-CURRICULA = {"free_kick_receiver": receiver_start}
+# The kicker angles the learners fail from (below 12 degrees attacker_0 stands nearly straight behind the
+# ball, and the pass to attacker_1 needs two walks around it before the kick).
+SMALL_KICKER_ANGLE = math.radians(12.0)
+
+
+def small_kicker_angle_start(rng: np.random.Generator, env: Any) -> dict[str, Any]:
+    """A ``reset(options={"scenario": ...})`` placement of attacker_0 at a small kicker angle.
+
+    The paper's start with the kicker's angle ``b`` drawn uniformly from the lowest 12 degrees of the
+    env's ``kicker_angle_range`` instead of all of it: attacker_0 ``kicker_distance`` from the ball at
+    ``ball + d (-cos b, sin b)``, facing it. Everything else (attacker_1's x, the defender, the
+    goalkeeper) is the env's own draw, so this only re-weights the paper's starts toward the ones where
+    the pass needs the longest chain; no start outside the paper's range is ever made.
+    """
+    env = getattr(env, "unwrapped", env)
+    low, high = env.kicker_angle_range
+    beta = float(rng.uniform(low, min(high, low + SMALL_KICKER_ANGLE)))
+    bx, by = env.ball_start
+    kx, ky = bx - env.kicker_distance * math.cos(beta), by + env.kicker_distance * math.sin(beta)
+    return {ATTACKER_0: (float(kx), float(ky), math.atan2(by - ky, bx - kx))}
+
+
+CURRICULA = {"free_kick_receiver": receiver_start, "free_kick_small_kicker_angle": small_kicker_angle_start}
