@@ -9,8 +9,13 @@ from agents.config import ConfigError, load_run_config
 from agents.curriculum import StartCurriculum
 from agents.trainer import Trainer
 from marl_envs.free_kick import FreeKickEnv
-from marl_envs.free_kick.curriculum import RECEIVER_DISTANCE, receiver_start
-from marl_envs.free_kick.roles import ATTACKER_1
+from marl_envs.free_kick.curriculum import (
+    RECEIVER_DISTANCE,
+    SMALL_KICKER_ANGLE,
+    receiver_start,
+    small_kicker_angle_start,
+)
+from marl_envs.free_kick.roles import ATTACKER_0, ATTACKER_1
 
 
 def random_free_kick(episodes: int = 12, share: float = 0.5, curriculum: str = "free_kick_receiver") -> dict:
@@ -42,6 +47,27 @@ def test_receiver_starts_are_valid_scenarios_on_the_receivers_side():
         state = env.state()
         np.testing.assert_allclose(state[3:5], receiver, atol=1e-6)
     assert 60 < rolling < 240
+
+
+def test_small_kicker_angle_starts_are_the_papers_starts_below_12_degrees():
+    env = FreeKickEnv()
+    angles = []
+    for k in range(300):
+        scenario = small_kicker_angle_start(np.random.default_rng(k), env)
+        assert set(scenario) == {ATTACKER_0}  # everyone else is the env's own draw
+        own, _ = env.reset(seed=k)
+        observations, _ = env.reset(seed=k, options={"scenario": scenario})
+        kicker, ball = observations[ATTACKER_0][0:3], observations[ATTACKER_0][6:8]
+        offset = kicker[:2] - ball
+        assert np.linalg.norm(offset) == pytest.approx(0.3, abs=1e-6)
+        angle = np.arctan2(offset[1], -offset[0])  # b of the env's start rule ball + 0.3 (-cos b, sin b)
+        assert kicker[2] == pytest.approx(np.arctan2(-offset[1], -offset[0]), abs=1e-6)  # facing the ball
+        angles.append(angle)
+        # attacker_1, the ball, the defender and the goalkeeper start where the env's own draw puts them
+        np.testing.assert_array_equal(observations[ATTACKER_0][3:], own[ATTACKER_0][3:])
+    angles = np.array(angles)
+    assert angles.min() >= 0.0 and angles.max() < SMALL_KICKER_ANGLE
+    assert angles.min() < 0.05 * SMALL_KICKER_ANGLE and angles.max() > 0.95 * SMALL_KICKER_ANGLE
 
 
 def test_options_come_from_the_episode_seed_and_the_share():
