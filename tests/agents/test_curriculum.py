@@ -127,3 +127,23 @@ def test_only_training_episodes_get_the_curriculum_and_resume_is_exact(tmp_path,
     Trainer(load_run_config(data=random_free_kick(episodes=6)), tmp_path / "resumed", progress=False).run()
     resumed = Trainer.resume(tmp_path / "resumed", episodes=12, progress=False).run()
     assert resumed.history == whole.history
+
+
+def test_the_small_kicker_angle_curriculum_trains_from_those_starts_only(tmp_path, monkeypatch):
+    config = load_run_config(data=random_free_kick(episodes=8, share=1.0, curriculum="free_kick_small_kicker_angle"))
+    trainer = Trainer(config, tmp_path / "run", progress=False)
+    trainer.config.eval.every = 0
+    angles = []
+    reset = trainer.runner.env.reset
+
+    def spy(seed=None, options=None):
+        observations, infos = reset(seed=seed, options=options)
+        kicker, ball = observations[ATTACKER_0][0:2], observations[ATTACKER_0][6:8]
+        angles.append(np.arctan2(kicker[1] - ball[1], ball[0] - kicker[0]))
+        return observations, infos
+
+    monkeypatch.setattr(trainer.runner.env, "reset", spy)
+    trainer.run()
+    with open(tmp_path / "run" / "episodes.csv") as f:
+        assert {row["start"] for row in csv.DictReader(f)} == {"free_kick_small_kicker_angle"}
+    assert len(angles) == 8 and all(0.0 <= angle < SMALL_KICKER_ANGLE for angle in angles)

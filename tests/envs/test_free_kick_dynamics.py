@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from marl_envs import free_kick_v0
+from marl_envs.free_kick.curriculum import small_kicker_angle_start
 from marl_envs.free_kick.scripted import ScriptedAttackers
 
 AGENTS = ("attacker_0", "attacker_1")
@@ -417,3 +418,19 @@ def test_the_scripted_pass_scores_and_the_direct_shot_never_does():
         results[tactic] = goals / 40
     assert results["pass"] >= 0.8
     assert results["direct"] == 0.0
+
+
+def test_the_scripted_pass_scores_from_the_small_kicker_angle_starts_too():
+    # The learners' goal rates flatten below 0.8 because they fail from the starts with the kicker
+    # angle below 12 degrees; the scripted team (three walks around the ball, then the pass) scores
+    # from those as often as from the rest, so the ceiling is the learners', not the task's.
+    env = free_kick_v0.parallel_env()
+    team = ScriptedAttackers(env)
+    goals = 0
+    for seed in range(30):
+        start = small_kicker_angle_start(np.random.default_rng(seed), env)
+        obs, infos = env.reset(seed=seed, options={"scenario": start})
+        while env.agents:
+            obs, _, _, _, infos = env.step(team(obs, infos))
+        goals += infos["attacker_0"]["outcome"] == "goal"
+    assert goals >= 24, goals
