@@ -85,12 +85,7 @@ def small_kicker_angle_start(rng: np.random.Generator, env: Any) -> dict[str, An
     goalkeeper) is the env's own draw, so this only re-weights the paper's starts toward the ones where
     the pass needs the longest chain; no start outside the paper's range is ever made.
     """
-    env = getattr(env, "unwrapped", env)
-    low, high = env.kicker_angle_range
+    layout = getattr(env, "unwrapped", env)._layout  # the env's own start rules (its arguments)
+    low, high = layout.kicker_angle_range
     beta = float(rng.uniform(low, min(high, low + SMALL_KICKER_ANGLE)))
-    bx, by = env.ball_start
-    kx, ky = bx - env.kicker_distance * math.cos(beta), by + env.kicker_distance * math.sin(beta)
-    return {ATTACKER_0: (float(kx), float(ky), math.atan2(by - ky, bx - kx))}
-
-
-CURRICULA = {"free_kick_receiver": receiver_start, "free_kick_small_kicker_angle": small_kicker_angle_start}
+    return {ATTACKER_0: layout.kicker_pose(beta)}

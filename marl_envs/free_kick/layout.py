@@ -55,16 +55,21 @@ class StartLayout:
         receiver_x = float(rng.uniform(*self.receiver_x_range))
         bx, by = self.ball_start
         dx, dy = self._defender_start()
-        kx, ky = bx - self.kicker_distance * math.cos(beta), by + self.kicker_distance * math.sin(beta)
         rx, ry = receiver_x, self.receiver_y
         return {
             "ball": (bx, by),
             "ball_velocity": (0.0, 0.0),
-            ATTACKER_0: (kx, ky, math.atan2(by - ky, bx - kx)),
+            ATTACKER_0: self.kicker_pose(beta),
             ATTACKER_1: (rx, ry, math.atan2(by - ry, bx - rx)),
             DEFENDER: (dx, dy, math.atan2(by - dy, bx - dx)),
             "goalkeeper_y": 0.0,
         }
+
+    def kicker_pose(self, beta: float) -> tuple[float, float, float]:
+        """attacker_0's start pose at kicker angle ``beta``: ``kicker_distance`` from the ball, facing it."""
+        bx, by = self.ball_start
+        kx, ky = bx - self.kicker_distance * math.cos(beta), by + self.kicker_distance * math.sin(beta)
+        return kx, ky, math.atan2(by - ky, bx - kx)
 
     def _defender_start(self) -> tuple[float, float]:
         bx, by = self.ball_start
