@@ -14,7 +14,8 @@ one trained with another config is refused. Then :func:`summarise` writes into `
 - ``results.md`` (also written as ``table.md``): per approach the runs reaching a perfect validation,
   the episodes to the first validation goal, to a validation goal rate of 0.5 and to the first perfect
   validation (median and range over seeds, and how many did not get there), the final goal rate, beside
-  the paper's numbers;
+  the paper's numbers; then one row per run: its first validation at a goal rate of 0.8 and how many
+  reached it, its best validation, the mean of its last ten, its final goal rate and team return;
 - ``goal_rate.png``: validation goal rate against training episodes (mean and spread over seeds, and
   every seed thinly);
 - ``training_return.png``: training return per episode (smoothed; mean and spread over seeds);
@@ -229,6 +230,10 @@ def run(
 
 # -- the summary ------------------------------------------------------------------------------------
 HALF = 0.5  # the middle milestone of the table: the first validation in which half the episodes scored
+# The per-run table's bar: a goal rate short of the paper's perfect validation that a run on this
+# machine's budget can be asked to reach (docs/results/ddpg_efficient.md sets its target with it).
+HIGH = 0.8
+LAST_VALIDATIONS = 10  # the per-run table's "mean of the last" window: one validation alone is noisy
 
 
 @dataclass
@@ -371,7 +376,7 @@ def summarise(config: ReproduceConfig, out: str | Path, plots: bool = True) -> d
         )
         results["approaches"][approach] = asdict(summary)
     (out / "results.json").write_text(json.dumps(results, indent=1))
-    table = format_table(results)
+    table = format_table(results) + "\n" + format_run_table(results)
     (out / "results.md").write_text(table)
     (out / "table.md").write_text(table)  # the name earlier versions wrote, for scripts that read it
     if plots:
@@ -436,6 +441,41 @@ def format_table(results: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def format_run_table(results: dict[str, Any], high: float = HIGH) -> str:
+    """The per-run table (Markdown), one row per approach and seed, from ``results["runs"]``.
+
+    Each row: the first validation with a goal rate of at least ``high``, how many validations reached it
+    (of how many), the best validation and its episode, the mean of the last ten validations, the final
+    goal rate and the final policy's team return; beneath, per approach, how many runs reached ``high``.
+    """
+    lines = [
+        f"| run | first validation ≥ {high:g} | validations ≥ {high:g} | best validation (episode) "
+        f"| mean of the last {LAST_VALIDATIONS} | final goal rate | final policy's team return |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    reached: dict[str, list[bool]] = {}
+    for name, run in results["runs"].items():
+        rates = [(int(episode), float(rate)) for episode, rate in run["goal_rates"]]
+        if not rates:
+            continue
+        first = next((episode for episode, rate in rates if rate >= high), None)
+        best_episode, best = max(rates, key=lambda pair: (pair[1], -pair[0]))  # the earliest of equal bests
+        last = np.mean([rate for _, rate in rates[-LAST_VALIDATIONS:]])
+        team = run.get("final_team_validation", {}).get("mean_return")
+        approach, seed = name.split("/")
+        reached.setdefault(approach, []).append(first is not None)
+        lines.append(
+            f"| {approach.upper()} {seed.replace('_', ' ')} | {first if first is not None else '-'} "
+            f"| {sum(rate >= high for _, rate in rates)} of {len(rates)} | {best:.2f} ({best_episode}) "
+            f"| {last:.2f} | {rates[-1][1]:.2f} | {f'{team:.2f}' if team is not None else '-'} |"
+        )
+    lines.append("")
+    lines += [
+        f"{approach.upper()}: {sum(runs)} of {len(runs)} runs reach {high:g}." for approach, runs in reached.items()
+    ]
+    return "\n".join(lines) + "\n"
+
+
 # -- command line -----------------------------------------------------------------------------------
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_common_arguments(
@@ -488,6 +528,7 @@ def run_from_args(args: argparse.Namespace, stream: Any = None) -> int:
     else:
         results = run(config, out, stream, backend=args.backend, address=args.address, plots=not args.no_plots)
     print(format_table(results), file=stream)
+    print(format_run_table(results), file=stream)
     print(f"results in {out}/ (results.json, results.md{', figures' if not args.no_plots else ''})", file=stream)
     return 0
 

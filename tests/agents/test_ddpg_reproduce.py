@@ -14,6 +14,7 @@ from agents.experiments.ddpg import (
     add_arguments,
     best_run,
     config_from_args,
+    format_run_table,
     format_table,
     load_config,
     milestone_cell,
@@ -38,6 +39,7 @@ def test_reproduce_ddpg_runs_every_seed_and_writes_table_curves_and_trajectories
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "| IL | 2 x 4 | 0/2 |" in printed and "| JAL | 2 x 4 |" in printed
+    assert "| JAL seed 1 | - | 0 of 2 |" in printed and "JAL: 0 of 2 runs reach 0.8." in printed  # the per-run table
     results = json.loads((out / "results.json").read_text())
     assert set(results["runs"]) == {"il/seed_0", "il/seed_1", "jal/seed_0", "jal/seed_1"}
     for run in results["runs"].values():
@@ -145,6 +147,24 @@ def test_milestones_median_range_and_not_reached():
     paper = next(line for line in table.splitlines() if line.startswith("| JAL, paper |"))
     assert "| 6/10 |" in paper and "about 300K" in paper
     assert "goal rate ≥ 0.5" in table.splitlines()[0]
+
+
+def test_the_run_table_counts_the_validations_at_the_bar_and_the_runs_that_reach_it():
+    rates = [0.0, 0.5, 0.82, 0.7, 0.84, 0.84] + [0.6] * 9  # 15 validations, every 200 episodes
+    runs = {
+        "jal/seed_3": {
+            "goal_rates": [[200 * (k + 1), r] for k, r in enumerate(rates)],
+            "final_team_validation": {"mean_return": 21.5},
+        },
+        "jal/seed_4": {"goal_rates": [[200, 0.0], [400, 0.78]]},  # never at 0.8, no team validation
+    }
+    table = format_run_table({"runs": runs}).splitlines()
+    assert table[0].startswith("| run | first validation ≥ 0.8 | validations ≥ 0.8 | best validation (episode) |")
+    # first at 600; 3 of 15 at or above 0.8; best 0.84 first at 1000; the last ten average 0.624
+    assert table[2] == "| JAL seed 3 | 600 | 3 of 15 | 0.84 (1000) | 0.62 | 0.60 | 21.50 |"
+    assert table[3] == "| JAL seed 4 | - | 0 of 2 | 0.78 (400) | 0.39 | 0.78 | - |"
+    assert table[-1] == "JAL: 1 of 2 runs reach 0.8."
+    assert "| JAL seed 4 | 400 |" in format_run_table({"runs": runs}, high=0.75)
 
 
 def test_first_reaching_takes_a_goal_rate_in_the_unit_interval():
