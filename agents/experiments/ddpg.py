@@ -50,6 +50,7 @@ from agents.experiments.free_kick_validation import (
     VALIDATION_EPISODES,
     RunValidation,
     Validation,
+    check_goal_rate,
     first_reaching,
     judge_run,
     read_history,
@@ -448,6 +449,7 @@ def format_run_table(results: dict[str, Any], high: float = HIGH) -> str:
     (of how many), the best validation and its episode, the mean of the last ten validations, the final
     goal rate and the final policy's team return; beneath, per approach, how many runs reached ``high``.
     """
+    check_goal_rate(high)
     lines = [
         f"| run | first validation ≥ {high:g} | validations ≥ {high:g} | best validation (episode) "
         f"| mean of the last {LAST_VALIDATIONS} | final goal rate | final policy's team return |",

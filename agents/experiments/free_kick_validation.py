@@ -70,6 +70,12 @@ def read_history(run_dir: str | Path) -> list[dict[str, Any]]:
     return read_metrics(run_dir)
 
 
+def check_goal_rate(goal_rate: float) -> None:
+    """Refuse a milestone goal rate outside (0, 1] (a goal rate of 0 is reached before any goal)."""
+    if isinstance(goal_rate, bool) or not isinstance(goal_rate, int | float) or not 0 < goal_rate <= 1:
+        raise ValueError(f"goal_rate: expected a number in (0, 1], got {goal_rate!r}")
+
+
 def first_reaching(validations: Sequence[Validation], goal_rate: float) -> int | None:
     """The training episode of the first validation whose goal rate is at least ``goal_rate``, or None.
 
@@ -77,8 +83,7 @@ def first_reaching(validations: Sequence[Validation], goal_rate: float) -> int |
     first in which half the episodes scored. For the first validation with any goal see
     :func:`first_goal`.
     """
-    if isinstance(goal_rate, bool) or not isinstance(goal_rate, int | float) or not 0 < goal_rate <= 1:
-        raise ValueError(f"goal_rate: expected a number in (0, 1], got {goal_rate!r}")
+    check_goal_rate(goal_rate)
     for validation in validations:
         if validation.goal_rate >= goal_rate:
             return validation.episode

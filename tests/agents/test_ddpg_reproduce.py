@@ -165,6 +165,8 @@ def test_the_run_table_counts_the_validations_at_the_bar_and_the_runs_that_reach
     assert table[3] == "| JAL seed 4 | - | 0 of 2 | 0.78 (400) | 0.39 | 0.78 | - |"
     assert table[-1] == "JAL: 1 of 2 runs reach 0.8."
     assert "| JAL seed 4 | 400 |" in format_run_table({"runs": runs}, high=0.75)
+    with pytest.raises(ValueError, match=r"goal_rate: expected a number in \(0, 1\], got 0"):
+        format_run_table({"runs": runs}, high=0)
 
 
 def test_first_reaching_takes_a_goal_rate_in_the_unit_interval():
