@@ -171,9 +171,69 @@ def bench_ddpg(args: argparse.Namespace, sides: Sides) -> dict[str, Any]:
     return {"learner": "ddpg", "env": "free_kick_v0", "rows": rows}
 
 
+def bench_sac_macro_target(args: argparse.Namespace, sides: Sides) -> dict[str, Any]:
+    """SAC's macro head as the free kick's JAL (``configs/free_kick/sac_jal_macro.yaml``) with the critic
+    target's expectation over the four team choices summed (``macro_target: exact``, the default) beside
+    one drawn choice per row (``sampled``), in the same process.
+
+    Both trainers warm up for 200 episodes with ``learning_starts: 512`` (so every timed episode runs
+    its four updates of 1024), then train ``--episodes`` more each, in three alternating rounds
+    (``--quick``: one round), so both see the same machine load. The sides' episodes differ once their
+    policies do, so the rows also give CPU time per episode.
+    """
+    config_path = Path(__file__).resolve().parents[1] / "configs" / "free_kick" / "sac_jal_macro.yaml"
+    rounds = 1 if args.quick else 3
+    per_round = max(args.episodes // rounds, 1)
+    warm_up = 200
+    trainers: dict[str, Trainer] = {}
+    totals: dict[str, dict[str, float]] = {}
+    for mode in ("exact", "sampled"):
+        overrides = [
+            f"train.episodes={warm_up}",
+            "eval.every=0",
+            "train.progress=off",
+            "learners.team.config.learning_starts=512",
+            f"learners.team.config.macro_target={mode}",
+        ]
+        trainers[mode] = Trainer(load_run_config(config_path, overrides))
+        run_trainer(trainers[mode], args.seconds)
+        totals[mode] = {"episodes": 0, "wall_s": 0.0, "cpu_s": 0.0, "simulated_s": 0.0, "steps": 0}
+    for _ in range(rounds):
+        for mode, trainer in trainers.items():
+            before = len(trainer.history)
+            trainer.config.train.episodes = trainer.episode + per_round
+            started, cpu = time.perf_counter(), time.process_time()
+            run_trainer(trainer, args.seconds)
+            episodes = [r for r in trainer.history[before:] if r["kind"] == "episode"]
+            total = totals[mode]
+            total["wall_s"] += time.perf_counter() - started
+            total["cpu_s"] += time.process_time() - cpu
+            total["episodes"] += len(episodes)
+            total["simulated_s"] += sum(r["time"] for r in episodes)
+            total["steps"] += sum(r["steps"] for r in episodes)
+    rows: dict[str, dict[str, Any]] = {}
+    for mode, total in totals.items():
+        rows[f"SAC macro JAL, macro_target: {mode}"] = {
+            **total,
+            "realtime_factor": total["simulated_s"] / total["wall_s"],
+            "realtime_factor_cpu": total["simulated_s"] / total["cpu_s"],
+            "us_per_step": 1e6 * total["wall_s"] / total["steps"],
+            "ms_cpu_per_episode": 1e3 * total["cpu_s"] / total["episodes"],
+        }
+    exact, sampled = rows.values()
+    for row in rows.values():
+        speed = row["episodes"] / row["wall_s"]
+        row["note"] = f"{speed:.1f} episodes/s, {row['ms_cpu_per_episode']:.1f} ms of CPU per episode"
+    sampled["note"] += (
+        f"; {exact['ms_cpu_per_episode'] / sampled['ms_cpu_per_episode']:.2f}x the exact target's speed per CPU s"
+    )
+    return {"learner": "sac_macro_target", "env": "free_kick_v0", "rows": rows}
+
+
 BENCHMARKS: dict[str, Callable[[argparse.Namespace, Sides], dict[str, Any]]] = {
     "grawolf": bench_grawolf,
     "ddpg": bench_ddpg,
+    "sac_macro_target": bench_sac_macro_target,
 }
 COLUMNS = ("episodes", "wall_s", "cpu_s", "simulated_s", "realtime_factor", "realtime_factor_cpu", "us_per_step")
 

@@ -85,6 +85,10 @@ class Config:
     macro_selectors: int = param(2, low=2)  # macro: selector values leading each agent's action block
     macro_argument_options: tuple[int, ...] = (0,)  # macro: the macro actions that read the arguments (walk)
     discrete_target_entropy: float = param(0.3, low=0.0)  # macro: target entropy of each block's choice (nats)
+    # macro: the critic target's expectation over the team's choices at s': "exact" sums all K ** B of
+    # them; "sampled" takes one choice drawn from the policy per row (unbiased, K ** B times fewer rows
+    # through the target critics)
+    macro_target: Literal["exact", "sampled"] = "exact"
     torch_threads: int = param(1, low=0)  # torch.set_num_threads at build (process-wide); 0: leave it
 
     def validate(self) -> None:
@@ -110,6 +114,10 @@ class Config:
                     f"discrete_target_entropy ({self.discrete_target_entropy}) must be below log(macro_selectors) "
                     f"= {math.log(self.macro_selectors):.4f}, the entropy of a uniform choice"
                 )
+        elif self.macro_target != "exact":
+            raise ValueError(
+                f"macro_target ({self.macro_target!r}) applies to policy: macro only (policy is {self.policy!r})"
+            )
         if self.tau == 0.0:
             raise ValueError("tau must be positive (tau = 0 never moves the target critics)")
         if self.initial_alpha == 0.0:
@@ -345,17 +353,31 @@ class SACLearner(Learner):
         inputs = torch.cat([obs[:, None, :].expand(-1, choices, -1), actions], dim=2).reshape(rows * choices, -1)
         return torch.minimum(*(c(inputs).reshape(rows, choices) for c in critics))
 
+    def _next_choice_value(
+        self, next_obs: torch.Tensor, nxt: dict[str, torch.Tensor], alpha_d: torch.Tensor
+    ) -> torch.Tensor:
+        """The target's ``E_c~pi_d(.|s') [min Q'(s', a_c) - alpha_d log pi_d(c|s')]`` per row: the exact sum
+        over the team choices, or with ``macro_target: sampled`` one choice drawn per row (an unbiased
+        sample of it, with ``K ** B`` times fewer rows through the target critics)."""
+        if self.config.macro_target == "exact":
+            q_next = self._choice_values(self.target_critics, next_obs, nxt["actions"])
+            return (nxt["p"] * (q_next - alpha_d * nxt["log_p"])).sum(1)
+        rows = torch.arange(next_obs.shape[0])
+        drawn = torch.multinomial(nxt["p"], 1, generator=self.sample_rng).squeeze(1)
+        q_drawn = self._choice_values(self.target_critics, next_obs, nxt["actions"][rows, drawn][:, None])
+        return q_drawn.squeeze(1) - alpha_d * nxt["log_p"][rows, drawn]
+
     def _update_macro(self, batch: torch.Tensor, weights: torch.Tensor | None) -> dict[str, Any]:
         """One update of the macro head (agents.sac.macro): as :meth:`_update`, with the expectations
-        over the discrete choice summed exactly and two temperatures."""
+        over the discrete choice summed exactly (the target's sampled with ``macro_target: sampled``)
+        and two temperatures."""
         macro = typing.cast(MacroHead, self.macro)  # only called with the macro head
         obs, obs_action, next_obs, reward, elapsed, terminated = self.buffer.columns(batch)
         alpha = self.log_alpha.detach().exp()
         alpha_d = self.log_alpha_discrete.detach().exp()
         with torch.no_grad():
             nxt = macro.policy(self.actor(next_obs), self.sample_rng)
-            q_next = self._choice_values(self.target_critics, next_obs, nxt["actions"])
-            value = (nxt["p"] * (q_next - alpha_d * nxt["log_p"])).sum(1) - alpha * nxt["continuous_log_prob"]
+            value = self._next_choice_value(next_obs, nxt, alpha_d) - alpha * nxt["continuous_log_prob"]
             target = reward + torch.pow(self.gamma, elapsed) * (1.0 - terminated) * value
         critic_loss, td_error = self._critic_step(obs_action, target, weights)
 

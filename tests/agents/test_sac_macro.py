@@ -126,6 +126,48 @@ def test_one_macro_update_by_hand():
     assert {"discrete_entropy", "alpha_discrete", "alpha", "entropy"} <= set(stats)
 
 
+def test_sampled_target_takes_one_drawn_team_choice_per_row():
+    """macro_target: sampled: per row one team choice drawn from pi_d(.|s') by the update's generator,
+    its min target Q minus alpha_d log pi_d, and the arguments' exact entropy term."""
+    learner = build(team_spec(), Config(**SMALL, initial_alpha=0.3, macro_target="sampled"))
+    for t in transitions(16):
+        learner.observe(t)
+    batch = learner.buffer.gather(torch.arange(16))
+    b = learner.buffer
+    obs, act, next_obs = batch[:, b.obs_columns], batch[:, b.action_columns], batch[:, b.next_obs_columns]
+    reward, elapsed, done = batch[:, b.reward_column], batch[:, b.elapsed_column], batch[:, b.terminated_column]
+    actor, critics = copy.deepcopy(learner.actor), [copy.deepcopy(c) for c in learner.critics]
+    targets = [copy.deepcopy(c) for c in learner.target_critics]
+    generator = torch.Generator().manual_seed(0)
+    generator.set_state(learner.sample_rng.get_state())
+    with torch.no_grad():
+        terms = learner.macro.policy(actor(next_obs), generator)
+        drawn = torch.multinomial(terms["p"], 1, generator=generator).squeeze(1)
+        value = torch.zeros(16)
+        for row in range(16):
+            c = int(drawn[row])
+            q = min(float(t(torch.cat([next_obs[row], terms["actions"][row, c]])[None])) for t in targets)
+            value[row] = q - 0.3 * terms["log_p"][row, c] - 0.3 * terms["continuous_log_prob"][row]
+        y = reward + 0.9**elapsed * (1 - done) * value
+        expected = sum(float(((q(torch.cat([obs, act], 1)).squeeze(1) - y) ** 2).mean()) for q in critics) / 2
+    assert learner._update_macro(batch, None)["critic_loss"] == pytest.approx(expected, rel=1e-5)
+
+
+def test_sampled_target_is_an_unbiased_sample_of_the_exact_sum():
+    """Averaged over many draws, the sampled choice value is the exact sum over the four team choices."""
+    exact = build(team_spec(), Config(**SMALL))
+    sampled = build(team_spec(), Config(**SMALL, macro_target="sampled"))
+    next_obs = torch.randn((3, 4), generator=torch.Generator().manual_seed(1))
+    with torch.no_grad():
+        terms = exact.macro.policy(2.0 * exact.actor(next_obs), exact.sample_rng)  # choices far from uniform
+        alpha_d = torch.tensor(0.5)
+        want = exact._next_choice_value(next_obs, terms, alpha_d)
+        draws = torch.stack([sampled._next_choice_value(next_obs, terms, alpha_d) for _ in range(4000)])
+    spread = draws.std(0) / math.sqrt(len(draws))
+    assert bool((draws.std(0) > 0).all())  # the draws do differ: it is not the exact sum again
+    assert bool(((draws.mean(0) - want).abs() < 5 * spread + 1e-6).all())
+
+
 def test_acting_takes_the_likeliest_macro_action_or_draws_one():
     learner = build(team_spec(), Config(**SMALL))
     obs = np.array([0.5, -1.0, 2.0, 0.1], np.float32)
@@ -149,7 +191,7 @@ def test_state_round_trip():
     assert_state_round_trip(build(team_spec(), config), build(team_spec(), config), transitions(80))
 
 
-def free_kick_macro(episodes: int, **options) -> dict:
+def free_kick_macro(episodes: int, macro_target: str = "exact", **options) -> dict:
     """The committed macro JAL config, shrunk to a few episodes of small networks."""
     config = yaml.safe_load((Path(__file__).resolve().parents[2] / "configs/free_kick/sac_jal_macro.yaml").read_text())
     config["train"]["episodes"] = episodes
@@ -157,16 +199,18 @@ def free_kick_macro(episodes: int, **options) -> dict:
     config["checkpoint"] = {"every": 2}
     learner = config["learners"]["team"]["config"]
     learner.update(hidden_sizes=[8], batch_size=8, learning_starts=8, buffer_size=200, priority_beta_updates=10)
+    learner["macro_target"] = macro_target
     config.update(options)
     return config
 
 
-def test_free_kick_jal_same_seed_same_curve_and_exact_resume(tmp_path):
-    whole = Trainer(load_run_config(data=free_kick_macro(5)), tmp_path / "whole", progress=False).run()
-    again = Trainer(load_run_config(data=free_kick_macro(5)), tmp_path / "again", progress=False).run()
+@pytest.mark.parametrize("target", ["exact", "sampled"])
+def test_free_kick_jal_same_seed_same_curve_and_exact_resume(tmp_path, target):
+    whole = Trainer(load_run_config(data=free_kick_macro(5, target)), tmp_path / "whole", progress=False).run()
+    again = Trainer(load_run_config(data=free_kick_macro(5, target)), tmp_path / "again", progress=False).run()
     assert whole.history == again.history
     assert any("team/alpha_discrete" in row for row in whole.history)
-    Trainer(load_run_config(data=free_kick_macro(3)), tmp_path / "resumed", progress=False).run()
+    Trainer(load_run_config(data=free_kick_macro(3, target)), tmp_path / "resumed", progress=False).run()
     resumed = Trainer.resume(tmp_path / "resumed", episodes=5, progress=False).run()
     assert resumed.history == whole.history
 
@@ -177,8 +221,9 @@ def test_free_kick_jal_same_seed_same_curve_and_exact_resume(tmp_path):
         ({"discrete_target_entropy": 0.7}, r"discrete_target_entropy \(0.7\) must be below log\(macro_selectors\)"),
         ({"macro_argument_options": [2]}, r"macro_argument_options must list macro action indices in 0..1, got \[2\]"),
         ({"macro_selectors": 6}, r"learner 'team': macro_selectors=6 does not fit per-agent action blocks of 5"),
+        ({"policy": "gaussian", "macro_target": "sampled"}, r"macro_target \('sampled'\) applies to policy: macro"),
     ],
 )
 def test_bad_macro_configs_name_the_key(options, message):
     with pytest.raises(ValueError, match=message):
-        build(team_spec(), Config(**SMALL, **options))
+        build(team_spec(), Config(**{**SMALL, **options}))
