@@ -87,15 +87,28 @@ def test_team_choices_are_summed_exactly():
     torch.testing.assert_close(terms["reading"], walk.sum(1))
 
 
+def replayed_batch(learner, rows: int) -> tuple[torch.Tensor, tuple[torch.Tensor, ...]]:
+    """``rows`` transitions observed and gathered back as one batch, with its columns (obs, action,
+    next obs, reward, elapsed, terminated) split out for a by-hand update."""
+    for t in transitions(rows):
+        learner.observe(t)
+    batch = learner.buffer.gather(torch.arange(rows))
+    b = learner.buffer
+    columns = (
+        b.obs_columns,
+        b.action_columns,
+        b.next_obs_columns,
+        b.reward_column,
+        b.elapsed_column,
+        b.terminated_column,
+    )
+    return batch, tuple(batch[:, c] for c in columns)
+
+
 def test_one_macro_update_by_hand():
     """The critic target (an exact sum over team choices), both temperature steps and the soft update."""
     learner = build(team_spec(), Config(**SMALL, tau=0.5, initial_alpha=0.3, discrete_target_entropy=0.1))
-    for t in transitions(16):
-        learner.observe(t)
-    batch = learner.buffer.gather(torch.arange(16))
-    b = learner.buffer
-    obs, act, next_obs = batch[:, b.obs_columns], batch[:, b.action_columns], batch[:, b.next_obs_columns]
-    reward, elapsed, done = batch[:, b.reward_column], batch[:, b.elapsed_column], batch[:, b.terminated_column]
+    batch, (obs, act, next_obs, reward, elapsed, done) = replayed_batch(learner, 16)
     actor = copy.deepcopy(learner.actor)
     q1, q2 = (copy.deepcopy(c) for c in learner.critics)
     t1, t2 = (copy.deepcopy(c) for c in learner.target_critics)
@@ -130,12 +143,7 @@ def test_sampled_target_takes_one_drawn_team_choice_per_row():
     """macro_target: sampled: per row one team choice drawn from pi_d(.|s') by the update's generator,
     its min target Q minus alpha_d log pi_d, and the arguments' exact entropy term."""
     learner = build(team_spec(), Config(**SMALL, initial_alpha=0.3, macro_target="sampled"))
-    for t in transitions(16):
-        learner.observe(t)
-    batch = learner.buffer.gather(torch.arange(16))
-    b = learner.buffer
-    obs, act, next_obs = batch[:, b.obs_columns], batch[:, b.action_columns], batch[:, b.next_obs_columns]
-    reward, elapsed, done = batch[:, b.reward_column], batch[:, b.elapsed_column], batch[:, b.terminated_column]
+    batch, (obs, act, next_obs, reward, elapsed, done) = replayed_batch(learner, 16)
     actor, critics = copy.deepcopy(learner.actor), [copy.deepcopy(c) for c in learner.critics]
     targets = [copy.deepcopy(c) for c in learner.target_critics]
     generator = torch.Generator().manual_seed(0)
