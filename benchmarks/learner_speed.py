@@ -171,15 +171,14 @@ def bench_ddpg(args: argparse.Namespace, sides: Sides) -> dict[str, Any]:
     return {"learner": "ddpg", "env": "free_kick_v0", "rows": rows}
 
 
-def bench_sac_macro_target(args: argparse.Namespace, sides: Sides) -> dict[str, Any]:
-    """SAC's macro head as the free kick's JAL (``configs/free_kick/sac_jal_macro.yaml``) with the critic
-    target's expectation over the four team choices summed (``macro_target: exact``, the default) beside
-    one drawn choice per row (``sampled``), in the same process.
+def _time_sac_macro_sides(args: argparse.Namespace, sides: dict[str, list[str]]) -> dict[str, dict[str, Any]]:
+    """SAC's macro head as the free kick's JAL (``configs/free_kick/sac_jal_macro.yaml``), one trainer per
+    side (its config overrides), timed in the same process.
 
-    Both trainers warm up for 200 episodes with ``learning_starts: 512`` (so every timed episode runs
-    its four updates of 1024), then train ``--episodes`` more each, in three alternating rounds
-    (``--quick``: one round), so both see the same machine load. The sides' episodes differ once their
-    policies do, so the rows also give CPU time per episode.
+    Every trainer warms up for 200 episodes with ``learning_starts: 512`` (so every timed episode runs
+    its four updates), then trains ``--episodes`` more, in three alternating rounds (``--quick``: one
+    round), so all sides see the same machine load. The sides' episodes differ once their policies do,
+    so the rows also give CPU time per episode.
     """
     config_path = Path(__file__).resolve().parents[1] / "configs" / "free_kick" / "sac_jal_macro.yaml"
     rounds = 1 if args.quick else 3
@@ -187,53 +186,82 @@ def bench_sac_macro_target(args: argparse.Namespace, sides: Sides) -> dict[str, 
     warm_up = 200
     trainers: dict[str, Trainer] = {}
     totals: dict[str, dict[str, float]] = {}
-    for mode in ("exact", "sampled"):
+    for label, side in sides.items():
         overrides = [
             f"train.episodes={warm_up}",
             "eval.every=0",
             "train.progress=off",
             "learners.team.config.learning_starts=512",
-            f"learners.team.config.macro_target={mode}",
+            *side,
         ]
-        trainers[mode] = Trainer(load_run_config(config_path, overrides))
-        run_trainer(trainers[mode], args.seconds)
-        totals[mode] = {"episodes": 0, "wall_s": 0.0, "cpu_s": 0.0, "simulated_s": 0.0, "steps": 0}
+        trainers[label] = Trainer(load_run_config(config_path, overrides))
+        run_trainer(trainers[label], args.seconds)
+        totals[label] = {"episodes": 0, "wall_s": 0.0, "cpu_s": 0.0, "simulated_s": 0.0, "steps": 0}
     for _ in range(rounds):
-        for mode, trainer in trainers.items():
+        for label, trainer in trainers.items():
             before = len(trainer.history)
             trainer.config.train.episodes = trainer.episode + per_round
             started, cpu = time.perf_counter(), time.process_time()
             run_trainer(trainer, args.seconds)
             episodes = [r for r in trainer.history[before:] if r["kind"] == "episode"]
-            total = totals[mode]
+            total = totals[label]
             total["wall_s"] += time.perf_counter() - started
             total["cpu_s"] += time.process_time() - cpu
             total["episodes"] += len(episodes)
             total["simulated_s"] += sum(r["time"] for r in episodes)
             total["steps"] += sum(r["steps"] for r in episodes)
     rows: dict[str, dict[str, Any]] = {}
-    for mode, total in totals.items():
-        rows[f"SAC macro JAL, macro_target: {mode}"] = {
+    for label, total in totals.items():
+        rows[label] = {
             **total,
             "realtime_factor": total["simulated_s"] / total["wall_s"],
             "realtime_factor_cpu": total["simulated_s"] / total["cpu_s"],
             "us_per_step": 1e6 * total["wall_s"] / total["steps"],
             "ms_cpu_per_episode": 1e3 * total["cpu_s"] / total["episodes"],
         }
+        speed = total["episodes"] / total["wall_s"]
+        rows[label]["note"] = f"{speed:.1f} episodes/s, {rows[label]['ms_cpu_per_episode']:.1f} ms of CPU per episode"
+    return rows
+
+
+def bench_sac_macro_target(args: argparse.Namespace, sides: Sides) -> dict[str, Any]:
+    """The macro head's critic target summed over the four team choices (``macro_target: exact``, the
+    default) beside one drawn choice per row (``sampled``), in the same process (``_time_sac_macro_sides``)."""
+    modes = ("exact", "sampled")
+    sides_by_label = {f"SAC macro JAL, macro_target: {m}": [f"learners.team.config.macro_target={m}"] for m in modes}
+    rows = _time_sac_macro_sides(args, sides_by_label)
     exact, sampled = rows.values()
-    for row in rows.values():
-        speed = row["episodes"] / row["wall_s"]
-        row["note"] = f"{speed:.1f} episodes/s, {row['ms_cpu_per_episode']:.1f} ms of CPU per episode"
     sampled["note"] += (
         f"; {exact['ms_cpu_per_episode'] / sampled['ms_cpu_per_episode']:.2f}x the exact target's speed per CPU s"
     )
     return {"learner": "sac_macro_target", "env": "free_kick_v0", "rows": rows}
 
 
+def bench_sac_update_impl(args: argparse.Namespace, sides: Sides) -> dict[str, Any]:
+    """The macro head's update through autograd (``update_impl: autograd``, the default) beside the
+    hand-written passes (``fused``), at the config's batch of 1024 and at 256, in the same process
+    (``_time_sac_macro_sides``)."""
+    sides_by_label = {
+        f"SAC macro JAL, batch {batch}, update_impl: {impl}": [
+            f"learners.team.config.update_impl={impl}",
+            f"learners.team.config.batch_size={batch}",
+        ]
+        for batch in (1024, 256)
+        for impl in ("autograd", "fused")
+    }
+    rows = _time_sac_macro_sides(args, sides_by_label)
+    labels = list(rows)
+    for reference, fused in zip(labels[::2], labels[1::2], strict=True):
+        ratio = rows[reference]["ms_cpu_per_episode"] / rows[fused]["ms_cpu_per_episode"]
+        rows[fused]["note"] += f"; {ratio:.2f}x autograd's speed per CPU s at the same batch"
+    return {"learner": "sac_update_impl", "env": "free_kick_v0", "rows": rows}
+
+
 BENCHMARKS: dict[str, Callable[[argparse.Namespace, Sides], dict[str, Any]]] = {
     "grawolf": bench_grawolf,
     "ddpg": bench_ddpg,
     "sac_macro_target": bench_sac_macro_target,
+    "sac_update_impl": bench_sac_update_impl,
 }
 COLUMNS = ("episodes", "wall_s", "cpu_s", "simulated_s", "realtime_factor", "realtime_factor_cpu", "us_per_step")
 

@@ -20,6 +20,10 @@ The actor is a dense ReLU network with ``2 n`` linear outputs, the mean and the 
 the affine map onto the Box (it moves every log-probability by the same amount). Acting with
 ``explore=True`` draws from the policy (the exploration); ``explore=False`` takes ``tanh(mean)``.
 
+``update_impl: fused`` computes the same update through hand-written network passes
+(:mod:`agents.sac.fused`); the default ``autograd`` is the reference every committed result was
+measured with.
+
 Every random draw comes from generators seeded by ``LearnerSpec.seed``: the initial weights, the acting
 samples (numpy) and the update's samples (a torch generator), so a seed fixes the learning curve.
 """
@@ -46,6 +50,7 @@ from agents.ddpg.networks import MLP, soft_update
 from agents.ddpg.nstep import NStepWindows
 from agents.ddpg.prioritized import PrioritizedSampler
 from agents.ddpg.replay import ReplayBuffer
+from agents.sac.fused import FusedPasses
 from agents.sac.macro import MacroHead
 from agents.sac.squashed import gaussian_log_density, tanh_log_jacobian
 
@@ -89,6 +94,9 @@ class Config:
     # them; "sampled" takes one choice drawn from the policy per row (unbiased, K ** B times fewer rows
     # through the target critics)
     macro_target: Literal["exact", "sampled"] = "exact"
+    # "autograd": the reference, written with torch.autograd; "fused": the same update through the
+    # hand-written network passes of agents.sac.fused (preallocated tensors, no autograd graph)
+    update_impl: Literal["autograd", "fused"] = "autograd"
     torch_threads: int = param(1, low=0)  # torch.set_num_threads at build (process-wide); 0: leave it
 
     def validate(self) -> None:
@@ -206,6 +214,9 @@ class SACLearner(Learner):
                 config.priority_eps,
             )
         self.nstep = NStepWindows(config.n_step, self.gamma, self._store) if config.n_step > 1 else None
+        self.fused: FusedPasses | None = None
+        if config.update_impl == "fused":
+            self.fused = FusedPasses(self.obs_size, n, [self.actor, *self.critics])
         self._update_step = self._update if self.macro is None else self._update_macro
         self.agents = tuple(spec.agents)
         self.updates = 0
@@ -289,9 +300,9 @@ class SACLearner(Learner):
             stats["alpha_discrete"] = float(self.log_alpha_discrete.detach().exp())
         return {**stats, "alpha": self.alpha, "updates": float(self.updates)}
 
-    def _sample(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """A reparameterised action in the unit cube and its log-probability (tanh-corrected), per row."""
-        out = self.actor(obs)
+    def _sample(self, out: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """A reparameterised action in the unit cube and its log-probability (tanh-corrected), per row,
+        from the actor's outputs ``out`` for a batch."""
         mean, log_std = out[:, : self.action_size], out[:, self.action_size :].clamp(LOG_STD_MIN, LOG_STD_MAX)
         std = log_std.exp()
         noise = torch.randn(mean.shape, generator=self.sample_rng)
@@ -303,17 +314,27 @@ class SACLearner(Learner):
         obs, obs_action, next_obs, reward, elapsed, terminated = self.buffer.columns(batch)
         alpha = self.log_alpha.detach().exp()
         with torch.no_grad():
-            next_action, next_log_prob = self._sample(next_obs)
-            next_input = torch.cat([next_obs, next_action], dim=1)
-            q_next = torch.minimum(*(t(next_input).squeeze(1) for t in self.target_critics))
+            next_action, next_log_prob = self._sample(self.actor(next_obs))
+            q_next = self._choice_values(self.target_critics, next_obs, next_action[:, None, :]).squeeze(1)
             target = reward + torch.pow(self.gamma, elapsed) * (1.0 - terminated) * (q_next - alpha * next_log_prob)
         critic_loss, td_error = self._critic_step(obs_action, target, weights)
 
-        with self._critics_frozen():
-            action, log_prob = self._sample(obs)
-            critic_input = torch.cat([obs, action], dim=1)
-            q = torch.minimum(*(c(critic_input).squeeze(1) for c in self.critics))
-            _step(self.actor_optimizer, (alpha * log_prob - q).mean())
+        if self.fused is None:
+            with self._critics_frozen():
+                action, log_prob = self._sample(self.actor(obs))
+                q = self._choice_values(self.critics, obs, action[:, None, :]).squeeze(1)
+                _step(self.actor_optimizer, (alpha * log_prob - q).mean())
+        else:
+            fused = self.fused
+
+            def head_loss(out: torch.Tensor) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+                action, log_prob = self._sample(out)
+                q, grad_action = self._fused_actor_values(fused, obs, action[:, None, :], None)
+                surrogate = (alpha * log_prob).mean() + (action * grad_action.squeeze(1)).sum()
+                return surrogate, {"q": q.squeeze(1), "log_prob": log_prob}
+
+            now = fused.actor_step(self.actor, self.actor_optimizer, obs, head_loss)
+            q, log_prob = now["q"], now["log_prob"]
 
         # The temperature's loss -mean(log alpha * (log pi + target)) has the gradient -mean(log pi + target)
         # with respect to log alpha: set it directly rather than run autograd for one scalar.
@@ -327,10 +348,26 @@ class SACLearner(Learner):
             "td_error": td_error,
         }
 
+    def _fused_actor_values(
+        self, fused: FusedPasses, obs: torch.Tensor, actions: torch.Tensor, p: torch.Tensor | None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """For the fused actor step: ``min_k Q_k(s, a_c)`` ``(N, C)`` on every row's ``C`` actions, and the
+        gradient of the actor loss's ``-mean_rows sum_c p_c min_k Q_k(s, a_c)`` with respect to those
+        actions ``(N, C, n)`` (``p`` None: one action per row, weight 1)."""
+        rows, choices = actions.shape[0], actions.shape[1]
+        x = fused.inputs(obs, actions.detach())
+        q1, q2 = (v.view(rows, choices) for v in fused.values(self.critics, x))
+        first = q1 <= q2  # the critic the minimum takes, row by row
+        grad_q = torch.full((rows, choices), -1.0 / rows) if p is None else p.detach() * (-1.0 / rows)
+        grad_action = fused.action_grad(self.critics, x, [grad_q * first, grad_q * ~first])
+        return torch.where(first, q1, q2), grad_action.view(rows, choices, -1)
+
     def _critic_step(
         self, obs_action: torch.Tensor, target: torch.Tensor, weights: torch.Tensor | None
     ) -> tuple[float, torch.Tensor]:
         """One Adam step of both critics toward ``target``; the mean of their losses and ``|TD error|``."""
+        if self.fused is not None:
+            return self.fused.critic_step(self.critics, self.critic_optimizer, obs_action, target, weights)
         errors = [critic(obs_action).squeeze(1) - target for critic in self.critics]
         losses = [e.square().mean() if weights is None else (weights * e.square()).mean() for e in errors]
         _step(self.critic_optimizer, losses[0] + losses[1])
@@ -350,6 +387,9 @@ class SACLearner(Learner):
     def _choice_values(self, critics: typing.Sequence[MLP], obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """``min_k Q_k(s, a_c)`` for every row's ``C`` canonical actions ``(N, C, n)``: ``(N, C)``."""
         rows, choices = actions.shape[0], actions.shape[1]
+        if self.fused is not None and not torch.is_grad_enabled():
+            q1, q2 = (v.view(rows, choices) for v in self.fused.values(critics, self.fused.inputs(obs, actions)))
+            return torch.minimum(q1, q2)
         inputs = torch.cat([obs[:, None, :].expand(-1, choices, -1), actions], dim=2).reshape(rows * choices, -1)
         return torch.minimum(*(c(inputs).reshape(rows, choices) for c in critics))
 
@@ -381,12 +421,25 @@ class SACLearner(Learner):
             target = reward + torch.pow(self.gamma, elapsed) * (1.0 - terminated) * value
         critic_loss, td_error = self._critic_step(obs_action, target, weights)
 
-        with self._critics_frozen():
-            now = macro.policy(self.actor(obs), self.sample_rng)
-            q = self._choice_values(self.critics, obs, now["actions"])
-            p, log_p = now["p"], now["log_p"]
-            actor_loss = (p * (alpha_d * log_p - q)).sum(1) + alpha * now["continuous_log_prob"]
-            _step(self.actor_optimizer, actor_loss.mean())
+        if self.fused is None:
+            with self._critics_frozen():
+                now = macro.policy(self.actor(obs), self.sample_rng)
+                q = self._choice_values(self.critics, obs, now["actions"])
+                p, log_p = now["p"], now["log_p"]
+                actor_loss = (p * (alpha_d * log_p - q)).sum(1) + alpha * now["continuous_log_prob"]
+                _step(self.actor_optimizer, actor_loss.mean())
+        else:
+            fused = self.fused
+
+            def head_loss(out: torch.Tensor) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+                now = macro.policy(out, self.sample_rng)
+                p, log_p = now["p"], now["log_p"]
+                q, grad_actions = self._fused_actor_values(fused, obs, now["actions"], p)
+                actor_loss = ((p * (alpha_d * log_p - q)).sum(1) + alpha * now["continuous_log_prob"]).mean()
+                return actor_loss + (now["actions"] * grad_actions).sum(), {**now, "q": q}
+
+            now = fused.actor_step(self.actor, self.actor_optimizer, obs, head_loss)
+            q, p, log_p = now["q"], now["p"], now["log_p"]
 
         # Temperatures as in _update: the continuous target counts the read arguments only.
         discrete_entropy = -(p * log_p).sum(1).detach()

@@ -50,7 +50,7 @@ def test_log_prob_is_the_tanh_squashed_gaussian():
     learner = build(spec(), Config(**SMALL))
     obs = torch.randn((5, 3), generator=torch.Generator().manual_seed(1))
     state = learner.sample_rng.get_state()
-    unit, log_prob = learner._sample(obs)
+    unit, log_prob = learner._sample(learner.actor(obs))
     # The same draw by torch.distributions: Normal(mean, std) pushed through tanh.
     learner.sample_rng.set_state(state)
     out = learner.actor(obs)

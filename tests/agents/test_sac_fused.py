@@ -1,0 +1,104 @@
+"""SAC's ``update_impl: fused`` (agents.sac.fused): the same networks as the autograd reference after a
+run of updates, for each head, critic target and replay; its own exact resume; the refused value."""
+
+import numpy as np
+import pytest
+import torch
+
+from agents.config import load_run_config
+from agents.sac import Config, build
+from agents.sac.learner import SACLearner
+from agents.trainer import Trainer
+from tests.agents import test_sac, test_sac_macro
+from tests.agents.test_sac import assert_state_round_trip
+
+SMALL = {"hidden_sizes": (16, 8), "batch_size": 32, "learning_starts": 32, "buffer_size": 256, "updates_per_episode": 3}
+CASES = {
+    "gaussian": ({}, test_sac.spec, test_sac.transitions),
+    "gaussian, prioritized, 3-step": (
+        {"prioritized": True, "n_step": 3},
+        test_sac.spec,
+        test_sac.transitions,
+    ),
+    "macro team": ({"policy": "macro"}, test_sac_macro.team_spec, test_sac_macro.transitions),
+    "macro team, sampled target, prioritized": (
+        {"policy": "macro", "macro_target": "sampled", "prioritized": True},
+        test_sac_macro.team_spec,
+        test_sac_macro.transitions,
+    ),
+}
+
+
+def _train(learner: SACLearner, data: list, episodes: int) -> list[dict]:
+    stats = []
+    for episode in range(episodes):
+        for transition in data[episode * 20 : (episode + 1) * 20]:
+            learner.observe(transition)
+        stats.append(learner.end_episode())
+    return stats
+
+
+def _parameters(learner: SACLearner) -> list[torch.Tensor]:
+    nets = [learner.actor, *learner.critics, *learner.target_critics]
+    return [p.detach() for net in nets for p in net.parameters()] + [learner.log_alpha, learner.log_alpha_discrete]
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_fused_learns_the_same_networks_as_autograd(case):
+    """Fifteen updates (five episodes of three) from the same seed and data: every weight, target and
+    temperature agrees to float rounding, and so do the reported losses (the draws of both come from the
+    same generators in the same order)."""
+    options, make_spec, make_data = CASES[case]
+    data = make_data(200, seed=4)
+    impls = ("autograd", "fused")
+    learners = {impl: build(make_spec(seed=2), Config(**SMALL, **options, update_impl=impl)) for impl in impls}
+    stats = {impl: _train(learner, data, 6) for impl, learner in learners.items()}
+    assert learners["fused"].updates == learners["autograd"].updates == 15
+    moved = False
+    for ref, fused, before in zip(
+        _parameters(learners["autograd"]),
+        _parameters(learners["fused"]),
+        _parameters(build(make_spec(seed=2), Config(**SMALL, **options))),
+        strict=True,
+    ):
+        torch.testing.assert_close(fused, ref, rtol=1e-4, atol=1e-5)
+        moved |= not torch.equal(ref, before)
+    assert moved  # the comparison is of trained networks, not of two copies of the initial ones
+    for ref, fused in zip(stats["autograd"], stats["fused"], strict=True):
+        assert ref.keys() == fused.keys()
+        for key in ref:
+            assert fused[key] == pytest.approx(ref[key], rel=1e-3, abs=1e-5), key
+
+
+@pytest.mark.parametrize("case", ["gaussian", "macro team"])
+def test_fused_resumes_exactly(case):
+    options, make_spec, make_data = CASES[case]
+    config = {**SMALL, **options, "update_impl": "fused"}
+    first, second = build(make_spec(), Config(**config)), build(make_spec(), Config(**config))
+    assert_state_round_trip(first, second, make_data(80))
+
+
+def test_fused_on_the_free_kick_config_runs_and_repeats():
+    """The macro-head JAL config with the fused update trains through the ordinary trainer; the same seed
+    gives the same curve."""
+    overrides = [
+        "train.episodes=40",
+        "eval.every=0",
+        "train.progress=off",
+        "learners.team.config.learning_starts=64",
+        "learners.team.config.batch_size=64",
+        "learners.team.config.update_impl=fused",
+    ]
+    curves = []
+    for _ in range(2):
+        trainer = Trainer(load_run_config("configs/free_kick/sac_jal_macro.yaml", overrides))
+        trainer.run()
+        episodes = [r for r in trainer.history if r["kind"] == "episode"]
+        curves.append([(r["return/attacker_0"], r.get("team/critic_loss")) for r in episodes])
+    assert curves[0] == curves[1]
+    assert any(loss is not None and np.isfinite(loss) for _, loss in curves[0])
+
+
+def test_an_unknown_update_impl_is_refused_with_the_key():
+    with pytest.raises(ValueError, match="update_impl"):
+        load_run_config("configs/free_kick/sac_jal_macro.yaml", ["learners.team.config.update_impl=compiled"])
