@@ -8,8 +8,9 @@ as DDPG's fused update does (:mod:`agents.ddpg.update`):
 - the target's and the actor's critic values on every row's candidate actions (one per row with the
   Gaussian head, one per team choice with the macro head) in one assembled ``(rows * choices, in)``
   input, with its activations kept;
-- the actor's step: the critics are traversed backward once, toward their action columns only (their
-  weight gradients are not needed), and the actor's own network backward into its weight gradients.
+- the actor's step: each critic runs backward with the loss's gradient on the rows where it is the
+  smaller of the two (zero on the others), toward its action columns only (its weight gradients are not needed), and the actor's own network backward
+  into its weight gradients.
 
 Only the policy head, a few element-wise operations on the actor's outputs (the log-softmax over the
 macro actions, the reparameterised Gaussian and its ``tanh``), stays on autograd: its gradient with
