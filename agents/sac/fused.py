@@ -9,8 +9,8 @@ as DDPG's fused update does (:mod:`agents.ddpg.update`):
   Gaussian head, one per team choice with the macro head) in one assembled ``(rows * choices, in)``
   input, with its activations kept;
 - the actor's step: each critic runs backward with the loss's gradient on the rows where it is the
-  smaller of the two (zero on the others), toward its action columns only (its weight gradients are not needed), and the actor's own network backward
-  into its weight gradients.
+  smaller of the two (zero on the others), toward its action columns only (its weight gradients are
+  not needed), and the actor's own network backward into its weight gradients.
 
 Only the policy head, a few element-wise operations on the actor's outputs (the log-softmax over the
 macro actions, the reparameterised Gaussian and its ``tanh``), stays on autograd: its gradient with
