@@ -93,16 +93,8 @@ def replayed_batch(learner, rows: int) -> tuple[torch.Tensor, tuple[torch.Tensor
     for t in transitions(rows):
         learner.observe(t)
     batch = learner.buffer.gather(torch.arange(rows))
-    b = learner.buffer
-    columns = (
-        b.obs_columns,
-        b.action_columns,
-        b.next_obs_columns,
-        b.reward_column,
-        b.elapsed_column,
-        b.terminated_column,
-    )
-    return batch, tuple(batch[:, c] for c in columns)
+    obs, obs_action, next_obs, reward, elapsed, terminated = learner.buffer.columns(batch)
+    return batch, (obs, obs_action[:, learner.buffer.obs_size :], next_obs, reward, elapsed, terminated)
 
 
 def test_one_macro_update_by_hand():
