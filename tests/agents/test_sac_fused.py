@@ -4,13 +4,31 @@ run of updates, for each head, critic target and replay; its own exact resume; t
 import numpy as np
 import pytest
 import torch
+from gymnasium import spaces
 
+from agents.base import LearnerSpec, Transition
 from agents.config import load_run_config
 from agents.sac import Config, build
 from agents.sac.learner import SACLearner
 from agents.trainer import Trainer
 from tests.agents import test_sac, test_sac_macro
 from tests.agents.test_sac import assert_state_round_trip
+
+
+def shared_spec(seed: int = 0) -> LearnerSpec:
+    """Independent learners sharing one macro-head actor-critic: one attacker's action block per row."""
+    space = spaces.Box(test_sac_macro.LOW, test_sac_macro.HIGH)
+    agents = ("attacker_0", "attacker_1")
+    return LearnerSpec("attackers", agents, spaces.Box(-5, 5, (4,)), space, np.random.SeedSequence(seed))
+
+
+def shared_transitions(count: int, seed: int = 0) -> list[Transition]:
+    """The team's transitions cut into one attacker's (its half of every joint action)."""
+    return [
+        Transition(f"attacker_{k % 2}", t.obs, t.action[:5], t.reward, t.next_obs, t.elapsed, t.terminated, False)
+        for k, t in enumerate(test_sac_macro.transitions(count, seed))
+    ]
+
 
 SMALL = {"hidden_sizes": (16, 8), "batch_size": 32, "learning_starts": 32, "buffer_size": 256, "updates_per_episode": 3}
 CASES = {
@@ -21,6 +39,7 @@ CASES = {
         test_sac.transitions,
     ),
     "macro team": ({"policy": "macro"}, test_sac_macro.team_spec, test_sac_macro.transitions),
+    "macro, shared by two agents (IL)": ({"policy": "macro"}, shared_spec, shared_transitions),
     "macro team, sampled target, prioritized": (
         {"policy": "macro", "macro_target": "sampled", "prioritized": True},
         test_sac_macro.team_spec,
