@@ -47,6 +47,14 @@ class MLPWorkspace:
         self.grad_hidden = [torch.empty((batch_size, size), dtype=torch.float32) for size in hidden_sizes]
         self.output = torch.empty((batch_size, out_size), dtype=torch.float32)
 
+    def leading(self, rows: int) -> MLPWorkspace:
+        """A workspace over the first ``rows`` rows of this one's tensors (views: nothing is allocated)."""
+        view = MLPWorkspace.__new__(MLPWorkspace)
+        view.hidden = [tensor[:rows] for tensor in self.hidden]
+        view.grad_hidden = [tensor[:rows] for tensor in self.grad_hidden]
+        view.output = self.output[:rows]
+        return view
+
 
 class MLP(nn.Module):
     """``in_size -> hidden... (ReLU) -> out_size`` with a ``"linear"`` or ``"sigmoid"`` (logistic) output.
@@ -100,14 +108,30 @@ class MLP(nn.Module):
         hidden = x
         for layer, out in zip(self.layers[:-1], work.hidden, strict=True):
             hidden = torch.addmm(layer.bias, hidden, layer.weight.t(), out=out).clamp_(min=0.0)
+        return self._output_cached(hidden, work)
+
+    def forward_cached_from_first_hidden(self, work: MLPWorkspace) -> torch.Tensor:
+        """:meth:`forward_cached` from the first hidden layer on, whose ReLU output the caller has written
+        into ``work.hidden[0]`` (computed its own way: see :class:`agents.sac.fused.FusedPasses`)."""
+        if not self.hidden_sizes:
+            raise ValueError("forward_cached_from_first_hidden needs an MLP with at least one hidden layer")
+        hidden = work.hidden[0]
+        for layer, out in zip(self.layers[1:-1], work.hidden[1:], strict=True):
+            hidden = torch.addmm(layer.bias, hidden, layer.weight.t(), out=out).clamp_(min=0.0)
+        return self._output_cached(hidden, work)
+
+    def _output_cached(self, hidden: torch.Tensor, work: MLPWorkspace) -> torch.Tensor:
         last = self.layers[-1]
         output = torch.addmm(last.bias, hidden, last.weight.t(), out=work.output)
         return output.sigmoid_() if self.output == "sigmoid" else output
 
-    def backward(self, x: torch.Tensor, work: MLPWorkspace, grad_out: torch.Tensor, write_grads: bool) -> torch.Tensor:
+    def backward(
+        self, x: torch.Tensor | None, work: MLPWorkspace, grad_out: torch.Tensor, write_grads: bool
+    ) -> torch.Tensor:
         """Back-propagate ``grad_out`` (the loss gradient w.r.t. the last layer's *linear* output).
 
-        ``x`` and ``work`` are what the preceding :meth:`forward_cached` saw and kept. With
+        ``x`` and ``work`` are what the preceding :meth:`forward_cached` saw and kept (``x`` is read only
+        for the first layer's weight gradient: ``None`` will do without ``write_grads``). With
         ``write_grads`` the weight and bias gradients overwrite each parameter's preallocated ``.grad``.
         Returns the gradient w.r.t. the first layer's linear output (``dL/d(x W1^T + b1)``): the caller
         multiplies it by slices of ``layers[0].weight`` for whichever input columns it needs.
@@ -117,6 +141,8 @@ class MLP(nn.Module):
             layer = self.layers[index]
             layer_input = work.hidden[index - 1] if index > 0 else x
             if write_grads:
+                if layer_input is None:
+                    raise ValueError("MLP.backward with write_grads needs the input x of the forward pass")
                 torch.mm(grad.t(), layer_input, out=layer.weight.grad)
                 torch.sum(grad, dim=0, out=layer.bias.grad)
             if index > 0:

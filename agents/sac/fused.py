@@ -6,11 +6,11 @@ as DDPG's fused update does (:mod:`agents.ddpg.update`):
 
 - the critics' step: forward, the squared-error gradient by hand, backward into the weight gradients;
 - the target's and the actor's critic values on every row's candidate actions (one per row with the
-  Gaussian head, one per team choice with the macro head) in one assembled ``(rows * choices, in)``
-  input, with its activations kept;
-- the actor's step: each critic runs backward with the loss's gradient on the rows where it is the
-  smaller of the two (zero on the others), toward its action columns only (its weight gradients are
-  not needed), and the actor's own network backward into its weight gradients.
+  Gaussian head, one per team choice with the macro head) as ``(rows * choices)`` rows, the first
+  layer's observation part computed once per row, with the activations kept;
+- the actor's step: each critic runs backward, on the rows where it is the smaller of the two only,
+  toward its action columns only (its weight gradients are not needed), and the actor's own network
+  backward into its weight gradients.
 
 Only the policy head, a few element-wise operations on the actor's outputs (the log-softmax over the
 macro actions, the reparameterised Gaussian and its ``tanh``), stays on autograd: its gradient with
@@ -19,7 +19,8 @@ respect to the actor's outputs joins the critics' gradient through one surrogate
 whose gradient in ``z`` is the actor loss's.
 
 The passes are the matrix products autograd runs (``addmm`` forward, ``mm`` backward), without its
-graph, its temporary tensors or the critics' unused weight gradients; ``tests/agents/test_sac_fused.py``
+graph, its temporary tensors, the critics' unused weight gradients, the repeated observation products
+and the backward products that autograd multiplies by zero; ``tests/agents/test_sac_fused.py``
 checks that both implementations give the same networks after a run of updates. Where the two critics'
 values tie exactly, the reference's ``torch.minimum`` splits the gradient between them and this takes
 the first critic's (a tie of two float32 values from different networks does not arise in practice).
@@ -43,8 +44,8 @@ class FusedPasses:
     def __init__(self, obs_size: int, action_size: int, networks: Sequence[MLP]) -> None:
         self.obs_size, self.action_size = obs_size, action_size
         self._work: dict[tuple[int, int], MLPWorkspace] = {}
-        self._inputs: dict[int, torch.Tensor] = {}
-        self._action_grad: dict[int, torch.Tensor] = {}
+        self._own_rows: dict[tuple[int, int], MLPWorkspace] = {}
+        self._scratches: dict[tuple[str, tuple[int, ...]], torch.Tensor] = {}
         for network in networks:
             network.zero_grads_allocated()  # backward() overwrites these; no zero_grad() between steps
 
@@ -55,40 +56,69 @@ class FusedPasses:
             self._work[key] = network.workspace(rows)
         return self._work[key]
 
-    def inputs(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """The critics' input ``[s, a_c]`` for every row's ``C`` actions ``(N, C, n)``: ``(N * C, in)``."""
+    def _scratch(self, name: str, shape: tuple[int, ...]) -> torch.Tensor:
+        """A preallocated float32 tensor of ``shape``, one per ``name`` and shape."""
+        key = (name, shape)
+        if key not in self._scratches:
+            self._scratches[key] = torch.empty(shape, dtype=torch.float32)
+        return self._scratches[key]
+
+    def values(self, critics: Sequence[MLP], obs: torch.Tensor, actions: torch.Tensor) -> list[torch.Tensor]:
+        """Each critic's ``(N * C,)`` values on ``[s_i, a_ic]``, every row's ``C`` actions ``(N, C, n)``, their
+        activations kept for :meth:`action_grad`.
+
+        The first layer's observation part ``W_s s_i + b`` is computed once per row and added to each of
+        its ``C`` action parts ``W_a a_ic``, rather than once per action on a repeated observation: with the
+        macro head's four team choices that saves three of every four products with the observation
+        columns (a fifth of the critics' forward multiply-adds). The returned tensors live in the
+        workspaces: valid until the same critic sees as many rows again.
+        """
         rows, choices = actions.shape[0], actions.shape[1]
-        total = rows * choices
-        if total not in self._inputs:
-            self._inputs[total] = torch.empty((total, self.obs_size + self.action_size), dtype=torch.float32)
-        assembled = self._inputs[total].view(rows, choices, -1)
-        assembled[:, :, : self.obs_size].copy_(obs[:, None, :])
-        assembled[:, :, self.obs_size :].copy_(actions)
-        return self._inputs[total]
-
-    def values(self, critics: Sequence[MLP], x: torch.Tensor) -> list[torch.Tensor]:
-        """Each critic's ``(rows,)`` values on ``x``, their activations kept for :meth:`action_grad`.
-
-        The returned tensors live in the workspaces: valid until the same critic sees as many rows again.
-        """
+        flat = actions.reshape(rows * choices, self.action_size)
+        values = []
         with torch.no_grad():
-            return [critic.forward_cached(x, self.work(critic, x.shape[0])).squeeze(1) for critic in critics]
+            for critic in critics:
+                work = self.work(critic, rows * choices)
+                first = critic.layers[0]
+                obs_part = self._scratch("obs_part", (rows, first.out_features))
+                torch.addmm(first.bias, obs, first.weight[:, : self.obs_size].t(), out=obs_part)
+                hidden = torch.mm(flat, first.weight[:, self.obs_size :].t(), out=work.hidden[0])
+                hidden.view(rows, choices, -1).add_(obs_part[:, None, :]).clamp_(min=0.0)
+                values.append(critic.forward_cached_from_first_hidden(work).squeeze(1))
+        return values
 
-    def action_grad(self, critics: Sequence[MLP], x: torch.Tensor, grad_values: Sequence[torch.Tensor]) -> torch.Tensor:
-        """``sum_k dL/dQ_k * dQ_k/da`` on the rows of the last :meth:`values` call with ``x``: ``(rows, n)``.
+    def action_grad(self, critics: Sequence[MLP], grad_min: torch.Tensor, first: torch.Tensor) -> torch.Tensor:
+        """The gradient of a loss of ``min(Q_1, Q_2)`` with respect to the actions of the last :meth:`values`
+        call, ``(rows, n)``, given ``dL/d min`` per row (``grad_min``) and where the first critic is the
+        minimum (``first``, bool).
 
-        ``grad_values[k]`` is ``dL/dQ_k`` per row. The critics' weight gradients are left untouched.
+        Each row's gradient comes from the one critic its minimum takes, so each critic runs backward on
+        its own rows only (gathered from its workspace), not on all of them with a zero gradient on half:
+        half the backward products. The critics' weight gradients are left untouched.
         """
-        rows = x.shape[0]
-        if rows not in self._action_grad:
-            self._action_grad[rows] = torch.empty((rows, self.action_size), dtype=torch.float32)
-        out = self._action_grad[rows].zero_()
+        rows = grad_min.shape[0]
+        out = self._scratch("action_grad", (rows, self.action_size))
         with torch.no_grad():
-            for critic, grad in zip(critics, grad_values, strict=True):
-                grad_first = critic.backward(x, self.work(critic, rows), grad.reshape(rows, 1), write_grads=False)
+            for critic, mine in zip(critics, (first, ~first), strict=True):
+                index = mine.nonzero().squeeze(1)
+                count = index.shape[0]
+                if count == 0:
+                    continue
+                work, own = self.work(critic, rows), self._own_rows_work(critic, rows).leading(count)
+                for kept, gathered in zip(work.hidden, own.hidden, strict=True):
+                    torch.index_select(kept, 0, index, out=gathered)
+                grad = grad_min.index_select(0, index).unsqueeze(1)
+                grad_first = critic.backward(None, own, grad, write_grads=False)
                 # Only the action columns of the first layer lead back to the actor.
-                out.addmm_(grad_first, critic.layers[0].weight[:, self.obs_size :])
+                out.index_copy_(0, index, grad_first.mm(critic.layers[0].weight[:, self.obs_size :]))
         return out
+
+    def _own_rows_work(self, critic: MLP, rows: int) -> MLPWorkspace:
+        """A second workspace of ``critic`` for :meth:`action_grad`'s gathered rows (up to ``rows``)."""
+        key = (id(critic), rows)
+        if key not in self._own_rows:
+            self._own_rows[key] = critic.workspace(rows)
+        return self._own_rows[key]
 
     def critic_step(
         self,

@@ -355,11 +355,10 @@ class SACLearner(Learner):
         gradient of the actor loss's ``-mean_rows sum_c p_c min_k Q_k(s, a_c)`` with respect to those
         actions ``(N, C, n)`` (``p`` None: one action per row, weight 1)."""
         rows, choices = actions.shape[0], actions.shape[1]
-        x = fused.inputs(obs, actions.detach())
-        q1, q2 = (v.view(rows, choices) for v in fused.values(self.critics, x))
+        q1, q2 = (v.view(rows, choices) for v in fused.values(self.critics, obs, actions.detach()))
         first = q1 <= q2  # the critic the minimum takes, row by row
         grad_q = torch.full((rows, choices), -1.0 / rows) if p is None else p.detach() * (-1.0 / rows)
-        grad_action = fused.action_grad(self.critics, x, [grad_q * first, grad_q * ~first])
+        grad_action = fused.action_grad(self.critics, grad_q.reshape(-1), first.reshape(-1))
         return torch.where(first, q1, q2), grad_action.view(rows, choices, -1)
 
     def _critic_step(
@@ -388,7 +387,7 @@ class SACLearner(Learner):
         """``min_k Q_k(s, a_c)`` for every row's ``C`` canonical actions ``(N, C, n)``: ``(N, C)``."""
         rows, choices = actions.shape[0], actions.shape[1]
         if self.fused is not None and not torch.is_grad_enabled():
-            q1, q2 = (v.view(rows, choices) for v in self.fused.values(critics, self.fused.inputs(obs, actions)))
+            q1, q2 = (v.view(rows, choices) for v in self.fused.values(critics, obs, actions))
             return torch.minimum(q1, q2)
         inputs = torch.cat([obs[:, None, :].expand(-1, choices, -1), actions], dim=2).reshape(rows * choices, -1)
         return torch.minimum(*(c(inputs).reshape(rows, choices) for c in critics))

@@ -189,3 +189,24 @@ def test_gaussian_and_none_exploration():
     assert edge.max() <= 1.0
     with pytest.raises(ValueError, match="exploration must be one of"):
         make_exploration("ou", scaling, epsilon=0, selectors=2, noise=0, sigma=0, blocks=1)
+
+
+def test_forward_from_the_first_hidden_layer_and_leading_rows_workspaces():
+    """forward_cached_from_first_hidden continues forward_cached from a first hidden layer written by the
+    caller; a workspace's leading(k) is a view of its first k rows; the misuses are refused."""
+    rng = np.random.default_rng(4)
+    net = MLP(7, 2, (16, 8), "linear", rng)
+    x = torch.from_numpy(rng.normal(size=(30, 7)).astype(np.float32))
+    work, other = net.workspace(30), net.workspace(30)
+    with torch.no_grad():
+        expected = net.forward_cached(x, work).clone()
+        torch.addmm(net.layers[0].bias, x, net.layers[0].weight.t(), out=other.hidden[0]).clamp_(min=0.0)
+        torch.testing.assert_close(net.forward_cached_from_first_hidden(other), expected)
+    leading = work.leading(10)
+    assert leading.hidden[0].shape == (10, 16) and leading.hidden[0].data_ptr() == work.hidden[0].data_ptr()
+    assert leading.grad_hidden[1].shape == (10, 8) and leading.output.shape == (10, 2)
+    with pytest.raises(ValueError, match="at least one hidden layer"):
+        MLP(7, 2, (), "linear", rng).forward_cached_from_first_hidden(work)
+    net.zero_grads_allocated()
+    with pytest.raises(ValueError, match="input x"), torch.no_grad():
+        net.backward(None, work, torch.ones(30, 2), write_grads=True)

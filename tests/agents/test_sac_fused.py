@@ -121,3 +121,49 @@ def test_fused_on_the_free_kick_config_runs_and_repeats():
 def test_an_unknown_update_impl_is_refused_with_the_key():
     with pytest.raises(ValueError, match="update_impl"):
         load_run_config("configs/free_kick/sac_jal_macro.yaml", ["learners.team.config.update_impl=compiled"])
+
+
+def _critic_pair(obs_size: int, action_size: int) -> list:
+    from agents.ddpg.networks import MLP
+
+    rng = np.random.default_rng(5)
+    return [MLP(obs_size + action_size, 1, (16, 12, 8), "linear", rng) for _ in range(2)]
+
+
+def test_the_passes_give_autograds_values_and_action_gradient_of_the_minimum():
+    """FusedPasses.values (the observation part of the first layer once per row) gives each critic's values
+    on ``[s_i, a_ic]``, and action_grad (each critic backward on its own minimum rows only) gives the
+    autograd gradient of ``sum(g * min(Q_1, Q_2))`` with respect to every action, on a batch where each
+    critic is the minimum on some rows."""
+    from agents.sac.fused import FusedPasses
+
+    rows, choices, obs_size, action_size = 40, 4, 6, 5
+    critics = _critic_pair(obs_size, action_size)
+    generator = torch.Generator().manual_seed(3)
+    obs = torch.randn(rows, obs_size, generator=generator)
+    actions = torch.randn(rows, choices, action_size, generator=generator)
+    weights = torch.randn(rows * choices, generator=generator)
+    passes = FusedPasses(obs_size, action_size, critics)
+    with torch.no_grad():  # shift the second critic so that each is the smaller on about half the rows
+        flat = torch.cat([obs[:, None, :].expand(-1, choices, -1), actions], dim=2).reshape(rows * choices, -1)
+        critics[1].layers[-1].bias += (critics[0](flat) - critics[1](flat)).mean()  # (a median would tie a row)
+
+    leaf = actions.clone().requires_grad_(True)
+    inputs = torch.cat([obs[:, None, :].expand(-1, choices, -1), leaf], dim=2).reshape(rows * choices, -1)
+    reference = [critic(inputs).squeeze(1) for critic in critics]
+    (weights * torch.minimum(*reference)).sum().backward(retain_graph=True)
+
+    q1, q2 = passes.values(critics, obs, actions)
+    torch.testing.assert_close(q1, reference[0].detach(), rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(q2, reference[1].detach(), rtol=1e-5, atol=1e-6)
+    first = q1 <= q2
+    assert 0 < int(first.sum()) < rows * choices  # both critics have rows of their own
+    grad = passes.action_grad(critics, weights, first)
+    torch.testing.assert_close(grad.view(rows, choices, action_size), leaf.grad, rtol=1e-5, atol=1e-6)
+
+    # All rows on one critic: the other's backward is skipped, and nothing of an earlier call is left over.
+    everything = torch.ones(rows * choices, dtype=torch.bool)
+    leaf.grad = None
+    (weights * reference[0]).sum().backward(inputs=[leaf])
+    grad = passes.action_grad(critics, weights, everything)
+    torch.testing.assert_close(grad.view(rows, choices, action_size), leaf.grad, rtol=1e-5, atol=1e-6)
