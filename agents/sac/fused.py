@@ -70,7 +70,7 @@ class FusedPasses:
         The first layer's observation part ``W_s s_i + b`` is computed once per row and added to each of
         its ``C`` action parts ``W_a a_ic``, rather than once per action on a repeated observation: with the
         macro head's four team choices that saves three of every four products with the observation
-        columns (a fifth of the critics' forward multiply-adds). The returned tensors live in the
+        columns (an eighth of the critics' forward multiply-adds). The returned tensors live in the
         workspaces: valid until the same critic sees as many rows again.
         """
         rows, choices = actions.shape[0], actions.shape[1]
