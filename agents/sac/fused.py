@@ -43,15 +43,15 @@ class FusedPasses:
 
     def __init__(self, obs_size: int, action_size: int, networks: Sequence[MLP]) -> None:
         self.obs_size, self.action_size = obs_size, action_size
-        self._work: dict[tuple[int, int], MLPWorkspace] = {}
-        self._own_rows: dict[tuple[int, int], MLPWorkspace] = {}
+        self._work: dict[tuple[int, int, str], MLPWorkspace] = {}
         self._scratches: dict[tuple[str, tuple[int, ...]], torch.Tensor] = {}
         for network in networks:
             network.zero_grads_allocated()  # backward() overwrites these; no zero_grad() between steps
 
-    def work(self, network: MLP, rows: int) -> MLPWorkspace:
-        """``network``'s workspace for batches of ``rows`` rows (one per network: passes do not share)."""
-        key = (id(network), rows)
+    def work(self, network: MLP, rows: int, purpose: str = "passes") -> MLPWorkspace:
+        """``network``'s workspace for batches of ``rows`` rows (one per network and ``purpose``: passes do
+        not share; :meth:`action_grad` keeps its gathered rows in a second one, ``"own rows"``)."""
+        key = (id(network), rows, purpose)
         if key not in self._work:
             self._work[key] = network.workspace(rows)
         return self._work[key]
@@ -104,7 +104,7 @@ class FusedPasses:
                 count = index.shape[0]
                 if count == 0:
                     continue
-                work, own = self.work(critic, rows), self._own_rows_work(critic, rows).leading(count)
+                work, own = self.work(critic, rows), self.work(critic, rows, "own rows").leading(count)
                 for kept, gathered in zip(work.hidden, own.hidden, strict=True):
                     torch.index_select(kept, 0, index, out=gathered)
                 grad = grad_min.index_select(0, index).unsqueeze(1)
@@ -112,13 +112,6 @@ class FusedPasses:
                 # Only the action columns of the first layer lead back to the actor.
                 out.index_copy_(0, index, grad_first.mm(critic.layers[0].weight[:, self.obs_size :]))
         return out
-
-    def _own_rows_work(self, critic: MLP, rows: int) -> MLPWorkspace:
-        """A second workspace of ``critic`` for :meth:`action_grad`'s gathered rows (up to ``rows``)."""
-        key = (id(critic), rows)
-        if key not in self._own_rows:
-            self._own_rows[key] = critic.workspace(rows)
-        return self._own_rows[key]
 
     def critic_step(
         self,

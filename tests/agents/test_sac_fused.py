@@ -8,7 +8,9 @@ from gymnasium import spaces
 
 from agents.base import LearnerSpec, Transition
 from agents.config import load_run_config
+from agents.ddpg.networks import MLP
 from agents.sac import Config, build
+from agents.sac.fused import FusedPasses
 from agents.sac.learner import SACLearner
 from agents.trainer import Trainer
 from tests.agents import test_sac, test_sac_macro
@@ -123,9 +125,7 @@ def test_an_unknown_update_impl_is_refused_with_the_key():
         load_run_config("configs/free_kick/sac_jal_macro.yaml", ["learners.team.config.update_impl=compiled"])
 
 
-def _critic_pair(obs_size: int, action_size: int) -> list:
-    from agents.ddpg.networks import MLP
-
+def _critic_pair(obs_size: int, action_size: int) -> list[MLP]:
     rng = np.random.default_rng(5)
     return [MLP(obs_size + action_size, 1, (16, 12, 8), "linear", rng) for _ in range(2)]
 
@@ -135,8 +135,6 @@ def test_the_passes_give_autograds_values_and_action_gradient_of_the_minimum():
     on ``[s_i, a_ic]``, and action_grad (each critic backward on its own minimum rows only) gives the
     autograd gradient of ``sum(g * min(Q_1, Q_2))`` with respect to every action, on a batch where each
     critic is the minimum on some rows."""
-    from agents.sac.fused import FusedPasses
-
     rows, choices, obs_size, action_size = 40, 4, 6, 5
     critics = _critic_pair(obs_size, action_size)
     generator = torch.Generator().manual_seed(3)
