@@ -11,7 +11,8 @@ from the replay buffer (``u`` the actor's squashed sample in the unit cube, the 
    prioritized replay, else 1);
 3. one Adam step of the actor on ``mean(alpha * log pi(u|s) - min(Q_1, Q_2)(s, u))``, ``u`` a
    reparameterised sample;
-4. one Adam step of ``log alpha`` on ``-mean(log alpha * (log pi(u|s) + target_entropy))``;
+4. one Adam step of ``log alpha`` on ``-mean(log alpha * (log pi(u|s) + target_entropy))``, then
+   ``log alpha <- max(log alpha, log min_alpha)`` (no floor at the default ``min_alpha: 0``);
 5. ``theta' <- tau * theta + (1 - tau) * theta'`` for the two target critics.
 
 The actor is a dense ReLU network with ``2 n`` linear outputs, the mean and the log standard deviation
@@ -69,6 +70,9 @@ class Config:
     critic_lr: float = param(1e-3, low=0.0)  # Adam step size of the critics
     alpha_lr: float = param(1e-3, low=0.0)  # Adam step size of log alpha (the entropy weight)
     initial_alpha: float = param(1.0, low=0.0)  # the entropy weight at the start (SB3's "auto_1.0")
+    # a floor under the tuned weight of the continuous actions' entropy: after each temperature step
+    # alpha = max(alpha, min_alpha); 0 (the default, as SB3) lets it fall freely
+    min_alpha: float = param(0.0, low=0.0)
     # the entropy the temperature steers toward, per action dimension (nats): -1 is SB3's "auto" (-n in all)
     target_entropy_per_dim: float = -1.0
     tau: float = param(0.01, low=0.0, high=1.0)  # soft target update of the critics
@@ -130,6 +134,11 @@ class Config:
             raise ValueError("tau must be positive (tau = 0 never moves the target critics)")
         if self.initial_alpha == 0.0:
             raise ValueError("initial_alpha must be positive (the temperature is learned as log alpha)")
+        if self.min_alpha > self.initial_alpha:
+            raise ValueError(
+                f"min_alpha ({self.min_alpha}) must not exceed initial_alpha ({self.initial_alpha}): the floor "
+                "would move the temperature before the first update"
+            )
         if self.learning_starts > self.buffer_size:
             raise ValueError(
                 f"learning_starts ({self.learning_starts}) must not exceed buffer_size ({self.buffer_size})"
@@ -300,6 +309,15 @@ class SACLearner(Learner):
             stats["alpha_discrete"] = float(self.log_alpha_discrete.detach().exp())
         return {**stats, "alpha": self.alpha, "updates": float(self.updates)}
 
+    def _step_alpha(self) -> None:
+        """One Adam step of ``log alpha`` on the gradient set by the caller, then the ``min_alpha`` floor.
+        The floor clamps the value only: Adam's moments keep what the steps below it asked for, so the
+        temperature leaves the floor once the entropy falls under its target for long enough."""
+        self.alpha_optimizer.step()
+        if self.config.min_alpha > 0.0:
+            with torch.no_grad():
+                self.log_alpha.clamp_(min=math.log(self.config.min_alpha))
+
     def _sample(self, out: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """A reparameterised action in the unit cube and its log-probability (tanh-corrected), per row,
         from the actor's outputs ``out`` for a batch."""
@@ -339,7 +357,7 @@ class SACLearner(Learner):
         # The temperature's loss -mean(log alpha * (log pi + target)) has the gradient -mean(log pi + target)
         # with respect to log alpha: set it directly rather than run autograd for one scalar.
         self.log_alpha.grad = -(log_prob.detach().mean() + self.target_entropy).reshape(())
-        self.alpha_optimizer.step()
+        self._step_alpha()
         soft_update(self._target_params, self._critic_params, self.config.tau)
         return {
             "critic_loss": critic_loss,
@@ -445,7 +463,7 @@ class SACLearner(Learner):
         continuous = now["continuous_log_prob"].detach()
         per_argument_target = self.config.target_entropy_per_dim * macro.arguments
         self.log_alpha.grad = -(continuous + per_argument_target * now["reading"].detach()).mean().reshape(())
-        self.alpha_optimizer.step()
+        self._step_alpha()
         self.log_alpha_discrete.grad = (discrete_entropy.mean() - self.discrete_target).reshape(())
         self.alpha_discrete_optimizer.step()
         soft_update(self._target_params, self._critic_params, self.config.tau)

@@ -1,6 +1,8 @@
 """SAC's ``update_impl: fused`` (agents.sac.fused): the same networks as the autograd reference after a
 run of updates, for each head, critic target and replay; its own exact resume; the refused value."""
 
+import math
+
 import numpy as np
 import pytest
 import torch
@@ -165,3 +167,30 @@ def test_the_passes_give_autograds_values_and_action_gradient_of_the_minimum():
     (weights * reference[0]).sum().backward(inputs=[leaf])
     grad = passes.action_grad(critics, weights, everything)
     torch.testing.assert_close(grad.view(rows, choices, action_size), leaf.grad, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("impl", ["autograd", "fused"])
+@pytest.mark.parametrize("case", ["gaussian", "macro team"])
+def test_min_alpha_floors_the_continuous_temperature_only(case, impl):
+    """Fifteen updates with the entropy above its target push alpha down from 0.05: without a floor it
+    falls below 0.045, with ``min_alpha: 0.045`` it stops at the floor exactly, and the updates before
+    alpha reaches the floor are the free run's (the floor only clamps what a temperature step left).
+    The discrete temperature keeps falling as it would: the floor is the continuous weight's."""
+    options, make_spec, make_data = CASES[case]
+    data = make_data(200, seed=4)
+    config = {**SMALL, **options, "update_impl": impl, "initial_alpha": 0.05, "alpha_lr": 0.01}
+    free, floored = (build(make_spec(seed=2), Config(**config, min_alpha=m)) for m in (0.0, 0.045))
+    free_stats, floored_stats = _train(free, data, 6), _train(floored, data, 6)
+    assert free.alpha < 0.045
+    assert floored.alpha == pytest.approx(0.045, rel=1e-6)
+    assert [s["alpha"] >= 0.045 * (1 - 1e-6) for s in floored_stats[1:]] == [True] * 5
+    assert floored_stats[1]["critic_loss"] == pytest.approx(free_stats[1]["critic_loss"], rel=1e-6)
+    if case == "macro team":
+        assert floored.log_alpha_discrete.item() < math.log(0.045)
+
+
+def test_min_alpha_above_initial_alpha_is_refused_with_the_key():
+    with pytest.raises(ValueError, match=r"min_alpha \(0.5\) must not exceed initial_alpha \(0.2\)"):
+        build(test_sac.spec(), Config(**SMALL, initial_alpha=0.2, min_alpha=0.5))
+    with pytest.raises(ValueError, match="min_alpha"):
+        load_run_config("configs/free_kick/sac_jal_macro.yaml", ["learners.team.config.min_alpha=-0.1"])
