@@ -257,11 +257,33 @@ def bench_sac_update_impl(args: argparse.Namespace, sides: Sides) -> dict[str, A
     return {"learner": "sac_update_impl", "env": "free_kick_v0", "rows": rows}
 
 
+def bench_sac_schedule(args: argparse.Namespace, sides: Sides) -> dict[str, Any]:
+    """The macro-head JAL's update schedules that could fit the free kick's two-hour ten-seed sweep
+    (29 ms of one core an episode), through the fused update: one update of 1024 rows per episode, two of
+    512 (the same rows per episode in twice the gradient steps), and no update at all (what the env,
+    acting and replay cost without the learner's steps; its policy does not learn, so its episodes are
+    not the others' and it bounds that cost only roughly), in the same process (``_time_sac_macro_sides``)."""
+    schedules = {"one update of 1024": (1, 1024), "two updates of 512": (2, 512), "no update": (0, 1024)}
+    sides_by_label = {
+        f"SAC macro JAL, fused, {label}": [
+            "learners.team.config.update_impl=fused",
+            f"learners.team.config.updates_per_episode={updates}",
+            f"learners.team.config.batch_size={batch}",
+        ]
+        for label, (updates, batch) in schedules.items()
+    }
+    rows = _time_sac_macro_sides(args, sides_by_label)
+    one, two, _ = rows.values()
+    two["note"] += f"; {two['ms_cpu_per_episode'] / one['ms_cpu_per_episode']:.2f}x one update of 1024's time"
+    return {"learner": "sac_schedule", "env": "free_kick_v0", "rows": rows}
+
+
 BENCHMARKS: dict[str, Callable[[argparse.Namespace, Sides], dict[str, Any]]] = {
     "grawolf": bench_grawolf,
     "ddpg": bench_ddpg,
     "sac_macro_target": bench_sac_macro_target,
     "sac_update_impl": bench_sac_update_impl,
+    "sac_schedule": bench_sac_schedule,
 }
 COLUMNS = ("episodes", "wall_s", "cpu_s", "simulated_s", "realtime_factor", "realtime_factor_cpu", "us_per_step")
 
