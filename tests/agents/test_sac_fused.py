@@ -175,7 +175,7 @@ def test_min_alpha_floors_the_continuous_temperature_only(case, impl):
     """Fifteen updates with the entropy above its target push alpha down from 0.05: without a floor it
     falls below 0.045, with ``min_alpha: 0.045`` it stops at the floor exactly, and the updates before
     alpha reaches the floor are the free run's (the floor only clamps what a temperature step left).
-    The discrete temperature keeps falling as it would: the floor is the continuous weight's."""
+    The macro head's discrete temperature has no floor: it falls below 0.045."""
     options, make_spec, make_data = CASES[case]
     data = make_data(200, seed=4)
     config = {**SMALL, **options, "update_impl": impl, "initial_alpha": 0.05, "alpha_lr": 0.01}
