@@ -208,6 +208,7 @@ class SACLearner(Learner):
         self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr, fused=True)
         self.critic_optimizer = torch.optim.Adam(self._critic_params, lr=config.critic_lr, fused=True)
         self.alpha_optimizer = torch.optim.Adam([self.log_alpha], lr=config.alpha_lr)
+        self._log_min_alpha = math.log(config.min_alpha) if config.min_alpha > 0.0 else None
         # The macro head's discrete choice has its own temperature (a different scale of entropy).
         self.log_alpha_discrete = torch.tensor(math.log(config.initial_alpha), dtype=torch.float32, requires_grad=True)
         self.alpha_discrete_optimizer = torch.optim.Adam([self.log_alpha_discrete], lr=config.alpha_lr)
@@ -314,9 +315,9 @@ class SACLearner(Learner):
         The floor clamps the value only: Adam's moments keep what the steps below it asked for, so the
         temperature leaves the floor once the entropy falls under its target for long enough."""
         self.alpha_optimizer.step()
-        if self.config.min_alpha > 0.0:
+        if self._log_min_alpha is not None:
             with torch.no_grad():
-                self.log_alpha.clamp_(min=math.log(self.config.min_alpha))
+                self.log_alpha.clamp_(min=self._log_min_alpha)
 
     def _sample(self, out: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """A reparameterised action in the unit cube and its log-probability (tanh-corrected), per row,
