@@ -69,6 +69,11 @@ class Config:
     actor_lr: float = param(1e-3, low=0.0)  # Adam step size of the actor
     critic_lr: float = param(1e-3, low=0.0)  # Adam step size of the critics
     alpha_lr: float = param(1e-3, low=0.0)  # Adam step size of log alpha (the entropy weight)
+    # a linear schedule of the actor's and the critics' step sizes (SB3's linear_schedule, by update): from
+    # actor_lr / critic_lr at the first update to lr_final_fraction times them at update lr_decay_updates,
+    # then constant; 0 (the default) keeps them constant. The temperature's alpha_lr never moves.
+    lr_decay_updates: int = param(0, low=0)
+    lr_final_fraction: float = param(1.0, low=0.0)
     initial_alpha: float = param(1.0, low=0.0)  # the entropy weight at the start (SB3's "auto_1.0")
     # a floor under the tuned weight of the continuous actions' entropy: after each temperature step
     # alpha = max(alpha, min_alpha); 0 (the default, as SB3) lets it fall freely
@@ -138,6 +143,12 @@ class Config:
             raise ValueError(
                 f"min_alpha ({self.min_alpha}) must not exceed initial_alpha ({self.initial_alpha}): the floor "
                 "would move the temperature before the first update"
+            )
+        if (self.lr_decay_updates == 0) != (self.lr_final_fraction == 1.0):
+            raise ValueError(
+                f"lr_final_fraction ({self.lr_final_fraction}) and lr_decay_updates ({self.lr_decay_updates}) "
+                "come together: a schedule needs both a final fraction other than 1 and a positive number of "
+                "updates to reach it over"
             )
         if self.learning_starts > self.buffer_size:
             raise ValueError(
@@ -299,6 +310,8 @@ class SACLearner(Learner):
             else:
                 size = len(self.buffer)
                 indices, weights = self.sampler.sample(self.replay_rng, size, self.config.batch_size, self.updates)
+            if self.config.lr_decay_updates:
+                self._schedule_step_sizes()
             self.updates += 1
             result = self._update_step(self.buffer.gather(indices), weights)
             if self.sampler is not None:
@@ -309,6 +322,19 @@ class SACLearner(Learner):
         if self.macro is not None:
             stats["alpha_discrete"] = float(self.log_alpha_discrete.detach().exp())
         return {**stats, "alpha": self.alpha, "updates": float(self.updates)}
+
+    def _schedule_step_sizes(self) -> None:
+        """Set the actor's and the critics' Adam step sizes for the next update from the update count
+        (``lr_decay_updates``): a function of ``self.updates`` alone, so a resumed run continues the
+        schedule where the checkpoint left it."""
+        progress = min(self.updates / self.config.lr_decay_updates, 1.0)
+        factor = 1.0 + (self.config.lr_final_fraction - 1.0) * progress
+        for optimizer, base in (
+            (self.actor_optimizer, self.config.actor_lr),
+            (self.critic_optimizer, self.config.critic_lr),
+        ):
+            for group in optimizer.param_groups:
+                group["lr"] = base * factor
 
     def _step_alpha(self) -> None:
         """One Adam step of ``log alpha`` on the gradient set by the caller, then the ``min_alpha`` floor.

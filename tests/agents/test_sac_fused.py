@@ -194,3 +194,48 @@ def test_min_alpha_above_initial_alpha_is_refused_with_the_key():
         build(test_sac.spec(), Config(**SMALL, initial_alpha=0.2, min_alpha=0.5))
     with pytest.raises(ValueError, match="min_alpha"):
         load_run_config("configs/free_kick/sac_jal_macro.yaml", ["learners.team.config.min_alpha=-0.1"])
+
+
+@pytest.mark.parametrize("impl", ["autograd", "fused"])
+def test_lr_schedule_falls_linearly_then_holds(impl):
+    """With ``lr_decay_updates: 8`` and ``lr_final_fraction: 0.25`` update k (counted from 0) runs at
+    ``lr * (1 - 0.75 * min(k / 8, 1))`` for the actor and the critics alike, the temperature's step size
+    stays put, and the smaller steps change what is learned."""
+    options, make_spec, make_data = CASES["macro team"]
+    data = make_data(200, seed=4)
+    config = {**SMALL, **options, "update_impl": impl, "actor_lr": 0.004, "critic_lr": 0.002}
+    constant = build(make_spec(seed=2), Config(**config))
+    decayed = build(make_spec(seed=2), Config(**config, lr_decay_updates=8, lr_final_fraction=0.25))
+    steps = []
+    original = decayed._update_step
+
+    def recording(batch, weights):
+        steps.append((decayed.actor_optimizer.param_groups[0]["lr"], decayed.critic_optimizer.param_groups[0]["lr"]))
+        return original(batch, weights)
+
+    decayed._update_step = recording
+    constant_stats, decayed_stats = _train(constant, data, 6), _train(decayed, data, 6)
+    factors = [1.0 - 0.75 * min(k / 8, 1.0) for k in range(len(steps))]
+    assert len(steps) == decayed.updates == 15
+    expected = [lr for f in factors for lr in (0.004 * f, 0.002 * f)]
+    assert [lr for step in steps for lr in step] == pytest.approx(expected)
+    assert decayed.alpha_optimizer.param_groups[0]["lr"] == constant.alpha_optimizer.param_groups[0]["lr"]
+    assert decayed_stats[-1] != constant_stats[-1]
+
+
+def test_lr_schedule_resumes_where_the_checkpoint_left_it():
+    """A learner loaded mid-schedule continues it: its next updates match the uninterrupted run's."""
+    options, make_spec, make_data = CASES["macro team"]
+    config = Config(**SMALL, **options, update_impl="fused", lr_decay_updates=5, lr_final_fraction=0.5)
+    first, second = (build(make_spec(seed=2), config) for _ in range(2))
+    assert_state_round_trip(first, second, make_data(80, seed=4))
+    assert second.actor_optimizer.param_groups[0]["lr"] == pytest.approx(0.0005)
+
+
+def test_lr_schedule_needs_both_keys():
+    with pytest.raises(ValueError, match=r"learner 'sac': lr_final_fraction \(0.5\) and lr_decay_updates \(0\)"):
+        build(test_sac.spec(), Config(**SMALL, lr_final_fraction=0.5))
+    with pytest.raises(ValueError, match=r"lr_final_fraction \(1.0\) and lr_decay_updates \(100\)"):
+        build(test_sac.spec(), Config(**SMALL, lr_decay_updates=100))
+    with pytest.raises(ValueError, match="lr_final_fraction"):
+        load_run_config("configs/free_kick/sac_jal_macro.yaml", ["learners.team.config.lr_final_fraction=-0.5"])
