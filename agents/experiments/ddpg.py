@@ -108,6 +108,17 @@ PRESETS = {
         },
         "runs/reproduce_sac_macro",
     ),
+    # The macro head on the schedule that fits ten JAL runs of 50 000 episodes into about two hours of two
+    # cores: one update per episode, step sizes falling from 0.004 to 0.001 (sac_jal_macro_budget.yaml).
+    "sac_macro_budget": Preset(
+        Path("configs/free_kick/reproduce_sac_macro_budget.yaml"),
+        {
+            "il_config": "configs/free_kick/sac_il_macro_budget.yaml",
+            "jal_config": "configs/free_kick/sac_jal_macro_budget.yaml",
+            "approaches": ["jal"],
+        },
+        "runs/reproduce_sac_macro_budget",
+    ),
 }
 
 # What the paper reports (Section 2.2), for the table and the docs.
@@ -485,9 +496,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         out=None,
         out_help="output directory (default runs/reproduce_ddpg; runs/reproduce_ddpg_efficient with "
         "--approach efficient, runs/reproduce_sac_efficient with --approach sac, runs/reproduce_sac_macro "
-        "with --approach sac_macro)",
+        "with --approach sac_macro, runs/reproduce_sac_macro_budget with --approach sac_macro_budget)",
         config_help="the reproduce config (default: the --approach's, configs/free_kick/reproduce_ddpg.yaml, "
-        "reproduce_ddpg_efficient.yaml, reproduce_sac_efficient.yaml or reproduce_sac_macro.yaml, if "
+        "reproduce_ddpg_efficient.yaml, reproduce_sac_efficient.yaml, reproduce_sac_macro.yaml or "
+        "reproduce_sac_macro_budget.yaml, if "
         "present, else its built-in)",
         config_aliases=("--config",),
     )
@@ -497,8 +509,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="paper",
         help="which run configs: the paper's (ddpg_il.yaml, ddpg_jal.yaml; default), the efficient DDPG ones "
         "(ddpg_il_efficient.yaml, ddpg_jal_efficient.yaml), soft actor-critic's (sac_il_efficient.yaml, "
-        "sac_jal_efficient.yaml) or soft actor-critic's with the macro head (sac_il_macro.yaml, "
-        "sac_jal_macro.yaml); it picks the default reproduce config and --out",
+        "sac_jal_efficient.yaml), soft actor-critic's with the macro head (sac_il_macro.yaml, "
+        "sac_jal_macro.yaml) or the macro head on one update per episode with falling step sizes "
+        "(sac_jal_macro_budget.yaml; JAL only by default); it picks the default reproduce config and --out",
     )
     parser.add_argument("--workers", type=int, default=None, help="runs in parallel (key jobs; default: the config's)")
     parser.add_argument(

@@ -229,3 +229,47 @@ def test_the_sac_macro_approach_trains_the_macro_head_configs(tmp_path, capsys):
     assert "| JAL | 1 x 4 | 0/1 |" in capsys.readouterr().out
     recorded = load_run_config(out / "jal" / "seed_0" / "config.yaml")
     assert recorded.learners["team"].config.policy == "macro"
+
+
+# The schedule that fits the budget, key by key: what sac_*_macro_budget.yaml changes in sac_*_macro.yaml.
+BUDGET_SCHEDULE = {
+    "updates_per_episode": 1,
+    "update_impl": "fused",
+    "actor_lr": 0.004,
+    "critic_lr": 0.004,
+    "lr_decay_updates": 50_000,
+    "lr_final_fraction": 0.25,
+    "tau": 0.02,
+}
+
+
+@pytest.mark.parametrize("approach", ["il", "jal"])
+def test_the_budget_configs_are_the_macro_configs_on_the_one_update_schedule(approach):
+    macro = load_run_config(f"configs/free_kick/sac_{approach}_macro.yaml")
+    budget = load_run_config(f"configs/free_kick/sac_{approach}_macro_budget.yaml")
+    (name, learner), (budget_name, budget_learner) = *macro.learners.items(), *budget.learners.items()
+    assert budget_name == name
+    assert budget_learner.config == dataclasses.replace(learner.config, **BUDGET_SCHEDULE)
+    assert dataclasses.replace(budget_learner, config=learner.config) == learner
+    assert (budget.env, budget.train, budget.eval) == (macro.env, macro.train, macro.eval)
+
+
+def test_the_sac_macro_budget_approach_trains_jal_on_the_budget_schedule(tmp_path, capsys, monkeypatch):
+    budget = config_from_args(_parse(["--approach", "sac_macro_budget"]))
+    assert (budget.il_config, budget.jal_config) == (
+        "configs/free_kick/sac_il_macro_budget.yaml",
+        "configs/free_kick/sac_jal_macro_budget.yaml",
+    )
+    assert (budget.approaches, budget.seeds, budget.episodes, budget.jobs) == (["jal"], list(range(10)), 50_000, 2)
+    assert PRESETS["sac_macro_budget"].out == "runs/reproduce_sac_macro_budget"
+    out = tmp_path / "budget"
+    sets = [arg for item in ["seeds=[0]", *TINY[1:]] for arg in ("--set", item)]
+    assert main(["reproduce", "ddpg", "--approach", "sac_macro_budget", "--out", str(out), "--no-plots", *sets]) == 0
+    assert "| JAL | 1 x 4 | 0/1 |" in capsys.readouterr().out
+    assert not (out / "il").exists()  # JAL only unless approaches says otherwise
+    recorded = load_run_config(out / "jal" / "seed_0" / "config.yaml").learners["team"].config
+    assert {key: getattr(recorded, key) for key in BUDGET_SCHEDULE} == BUDGET_SCHEDULE
+    # Outside a clone the built-in keys stand in for the file (jobs: the dataclass's default).
+    monkeypatch.chdir(tmp_path)
+    built_in = config_from_args(_parse(["--approach", "sac_macro_budget"]))
+    assert built_in == dataclasses.replace(budget, jobs=1)
