@@ -6,9 +6,10 @@
 # episodes, two at a time, in about two hours of both cores.
 #
 # JAL only by default (the budget is for the ten JAL runs); `--set "approaches=[il, jal]"` adds IL on the
-# same schedule, about as long again. Runs resume: rerunning the command continues every run from its
-# newest checkpoint. `--backend ray` spreads the runs over a Ray cluster. Its outputs go to
-# runs/reproduce_sac_macro_budget by default.
+# same schedule, a little less time again (an IL run took about 1 200 CPU seconds here, a JAL run about
+# 1 350; docs/results/ddpg_efficient.md, round sixteen). Runs resume: rerunning the command continues
+# every run from its newest checkpoint. `--backend ray` spreads the runs over a Ray cluster. Its outputs
+# go to runs/reproduce_sac_macro_budget by default.
 il_config: configs/free_kick/sac_il_macro_budget.yaml
 jal_config: configs/free_kick/sac_jal_macro_budget.yaml
 approaches: [jal]
