@@ -19,6 +19,11 @@ teammate (pose ``(x, y, theta)``):
 - the goal's left post, right post and the defender in the robot's frame (6)
 
 That is 13 per attacker, 44 values in all. The goal posts are the default field's (``HalfField()``).
+
+``free_kick_egocentric_teammate`` is the same with the other attacker's position appended in each
+attacker's frame (forward, left; 2 more per attacker, 48 values in all). A pass leaves along the kicker's
+heading, so where the receiver stands *relative to that heading* is what the pass depends on, and
+``free_kick_egocentric`` leaves that rotation to the network.
 """
 
 from __future__ import annotations
@@ -48,15 +53,29 @@ def free_kick_egocentric(obs: np.ndarray) -> np.ndarray:
 
     Accepts one observation (18,) or a batch (n, 18).
     """
+    return _egocentric(obs, "free_kick_egocentric", with_teammate=False)
+
+
+def free_kick_egocentric_teammate(obs: np.ndarray) -> np.ndarray:
+    """``free_kick_egocentric`` with the other attacker's position in each attacker's frame: 15 values each.
+
+    Per attacker: the 13 of ``free_kick_egocentric``, then the teammate's position (forward, left).
+    Accepts one observation (18,) or a batch (n, 18).
+    """
+    return _egocentric(obs, "free_kick_egocentric_teammate", with_teammate=True)
+
+
+def _egocentric(obs: np.ndarray, name: str, with_teammate: bool) -> np.ndarray:
     obs = np.asarray(obs, dtype=np.float64)
     if obs.shape[-1] != FREE_KICK_OBS_SIZE:
         raise ValueError(
-            f"observation_features 'free_kick_egocentric' needs the free kick's {FREE_KICK_OBS_SIZE}-value "
+            f"observation_features {name!r} needs the free kick's {FREE_KICK_OBS_SIZE}-value "
             f"observation, got one of shape {obs.shape}"
         )
     ball, ball_velocity, defender = obs[..., 6:8], obs[..., 8:10], obs[..., 10:12]
     parts = [obs]
-    for pose in (obs[..., 0:3], obs[..., 3:6]):
+    own, mate = obs[..., 0:3], obs[..., 3:6]
+    for pose, other in ((own, mate), (mate, own)):
         landmarks = np.concatenate(
             [ball[..., None, :], np.broadcast_to(_POSTS, (*obs.shape[:-1], 2, 2)), defender[..., None, :]], axis=-2
         )
@@ -70,6 +89,8 @@ def free_kick_egocentric(obs: np.ndarray) -> np.ndarray:
             np.linalg.norm(ball - pose[..., :2], axis=-1, keepdims=True),
             local[..., 1:, :].reshape(*obs.shape[:-1], 6),
         ]
+        if with_teammate:
+            parts.append(_in_frame(other[..., None, :2], pose)[..., 0, :])
     return np.concatenate(parts, axis=-1).astype(np.float32)
 
 
@@ -77,4 +98,5 @@ def free_kick_egocentric(obs: np.ndarray) -> np.ndarray:
 # it reads and the feature size it gives.
 FEATURES: dict[str, tuple[FeatureMap, int, int]] = {
     "free_kick_egocentric": (free_kick_egocentric, FREE_KICK_OBS_SIZE, FREE_KICK_OBS_SIZE + 2 * 13),
+    "free_kick_egocentric_teammate": (free_kick_egocentric_teammate, FREE_KICK_OBS_SIZE, FREE_KICK_OBS_SIZE + 2 * 15),
 }

@@ -527,6 +527,23 @@ def test_free_kick_egocentric_features_by_hand():
     np.testing.assert_array_equal(free_kick_egocentric(batch)[1], free_kick_egocentric(batch[1]))
 
 
+def test_free_kick_egocentric_teammate_features_by_hand():
+    from agents.ddpg.features import free_kick_egocentric, free_kick_egocentric_teammate
+
+    obs = free_kick_observation()
+    features, plain = free_kick_egocentric_teammate(obs), free_kick_egocentric(obs)
+    assert features.shape == (48,) and features.dtype == np.float32
+    # Each attacker's 13 values as free_kick_egocentric has them, then the other attacker in its frame.
+    np.testing.assert_array_equal(features[:31], plain[:31])
+    np.testing.assert_array_equal(features[33:46], plain[31:])
+    # Own frame (heading +y from (1, 1)): the teammate at (2, -2.5) is 3.5 m behind and 1 m to the right.
+    np.testing.assert_allclose(features[31:33], [-3.5, -1.0], atol=1e-6)
+    # Teammate's frame (heading +x from (2, -2.5)): the observer is 1 m behind and 3.5 m to the left.
+    np.testing.assert_allclose(features[46:48], [-1.0, 3.5], atol=1e-6)
+    batch = np.stack([obs, np.roll(obs, 1)])
+    np.testing.assert_array_equal(free_kick_egocentric_teammate(batch)[1], free_kick_egocentric_teammate(batch[1]))
+
+
 def test_observation_features_feed_the_networks_and_the_buffer():
     from agents.ddpg.features import free_kick_egocentric
 
@@ -548,5 +565,8 @@ def test_observation_features_refuse_what_they_cannot_read():
         build(spec(), small(observation_features="free_kick_egocentric"))
     with pytest.raises(ValueError, match=r"observation_features='free_kick_egocentric'.*observation_scaling: none"):
         small(observation_features="free_kick_egocentric", observation_scaling="box").validate()
-    with pytest.raises(ValueError, match=r"observation_features: expected one of \['none', 'free_kick_egocentric'\]"):
+    expected = (
+        r"observation_features: expected one of \['none', 'free_kick_egocentric', 'free_kick_egocentric_teammate'\]"
+    )
+    with pytest.raises(ValueError, match=expected):
         build(spec(), small(observation_features="egocentric"))
