@@ -8,9 +8,9 @@
 # JAL only by default (the budget is for the ten JAL runs); `--set "approaches=[il, jal]"` adds IL on the
 # same schedule, a little less time again (an IL run took about 1 170 CPU seconds here, a JAL run about
 # 1 350; the ten IL runs took 1 h 44 min; docs/results/ddpg_efficient.md, rounds sixteen and
-# seventeen). Runs resume: rerunning the command continues
-# every run from its newest checkpoint. `--backend ray` spreads the runs over a Ray cluster. Its outputs
-# go to runs/reproduce_sac_macro_budget by default.
+# seventeen). Runs resume: rerunning the command continues every run from its newest checkpoint.
+# `--backend ray` spreads the runs over a Ray cluster. Its outputs go to runs/reproduce_sac_macro_budget
+# by default.
 il_config: configs/free_kick/sac_il_macro_budget.yaml
 jal_config: configs/free_kick/sac_jal_macro_budget.yaml
 approaches: [jal]
