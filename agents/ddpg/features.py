@@ -24,6 +24,18 @@ That is 13 per attacker, 44 values in all. The goal posts are the default field'
 attacker's frame (forward, left; 2 more per attacker, 48 values in all). A pass leaves along the kicker's
 heading, so where the receiver stands *relative to that heading* is what the pass depends on, and
 ``free_kick_egocentric`` leaves that rotation to the network.
+
+``free_kick_no_time`` goes the other way: the first 13 values as the env gives them, without the five
+time bits (the clock, 0-20 s). The bits make the state Markov with respect to the 20-s limit, but the
+learners do not need them for that: an episode cut off by the limit is *truncated*, and the critics'
+targets bootstrap from its last state (partial-episode bootstrapping, as in Pardo, Tavakoli, Levdik
+and Kormushev, "Time Limits in Reinforcement Learning", ICML 2018), so the value of a state is that of
+the task without a clock. A policy that sees the clock can do something the task does not reward: key a
+sequence of macro actions to it. A macro-head JAL policy of the budget schedule walks around the ball at
+0 s and kicks at 1 s whatever the walk left it facing, and the same state read with its clock at 0, 2 or
+3 s gives another walk instead (``docs/results/ddpg_efficient.md``, round eighteen); where the kicker
+stands nearly straight behind the ball, a second walk is the one that lines up the pass. Without the
+bits the choice can only come from the geometry.
 """
 
 from __future__ import annotations
@@ -94,9 +106,27 @@ def _egocentric(obs: np.ndarray, name: str, with_teammate: bool) -> np.ndarray:
     return np.concatenate(parts, axis=-1).astype(np.float32)
 
 
+FREE_KICK_TIME_BITS = 5  # the observation's last values: the time step as bits, most significant first
+
+
+def free_kick_no_time(obs: np.ndarray) -> np.ndarray:
+    """The free kick's observation without its five time bits: the first 13 values, float32.
+
+    Accepts one observation (18,) or a batch (n, 18).
+    """
+    obs = np.asarray(obs)
+    if obs.shape[-1] != FREE_KICK_OBS_SIZE:
+        raise ValueError(
+            f"observation_features 'free_kick_no_time' needs the free kick's {FREE_KICK_OBS_SIZE}-value "
+            f"observation, got one of shape {obs.shape}"
+        )
+    return np.array(obs[..., : FREE_KICK_OBS_SIZE - FREE_KICK_TIME_BITS], dtype=np.float32)
+
+
 # Names a config may use (a config names a map, it never imports code): the map, the observation size
 # it reads and the feature size it gives.
 FEATURES: dict[str, tuple[FeatureMap, int, int]] = {
     "free_kick_egocentric": (free_kick_egocentric, FREE_KICK_OBS_SIZE, FREE_KICK_OBS_SIZE + 2 * 13),
     "free_kick_egocentric_teammate": (free_kick_egocentric_teammate, FREE_KICK_OBS_SIZE, FREE_KICK_OBS_SIZE + 2 * 15),
+    "free_kick_no_time": (free_kick_no_time, FREE_KICK_OBS_SIZE, FREE_KICK_OBS_SIZE - FREE_KICK_TIME_BITS),
 }

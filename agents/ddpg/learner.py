@@ -89,8 +89,11 @@ class Config:
     observation_scaling: Literal["none", "box"] = "none"
     # input features computed from the observation (agents.ddpg.features): "none" (the paper's) feeds the
     # observation as it is; "free_kick_egocentric" appends the ball, its velocity, the posts and the
-    # defender in each attacker's own frame; "free_kick_egocentric_teammate" also the other attacker
-    observation_features: Literal["none", "free_kick_egocentric", "free_kick_egocentric_teammate"] = "none"
+    # defender in each attacker's own frame; "free_kick_egocentric_teammate" also the other attacker;
+    # "free_kick_no_time" drops the five time bits (truncated episodes bootstrap, so values need no clock)
+    observation_features: Literal[
+        "none", "free_kick_egocentric", "free_kick_egocentric_teammate", "free_kick_no_time"
+    ] = "none"
 
     def validate(self) -> None:
         """Every field's type and range (:func:`agents.config.check_params`), then what one field alone

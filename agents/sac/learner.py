@@ -93,7 +93,9 @@ class Config:
     priority_beta_updates: int = param(0, low=0)  # prioritized: updates over which beta rises to 1; 0: constant
     priority_eps: float = param(1e-6, low=0.0)  # prioritized: p_i = |TD error| + priority_eps
     # as ddpg's (agents.ddpg.features)
-    observation_features: Literal["none", "free_kick_egocentric", "free_kick_egocentric_teammate"] = "none"
+    observation_features: Literal[
+        "none", "free_kick_egocentric", "free_kick_egocentric_teammate", "free_kick_no_time"
+    ] = "none"
     # "macro": per agent block a categorical over the macro actions and a Gaussian over their arguments
     # (agents.sac.macro); "gaussian": one squashed Gaussian over every action value
     policy: Literal["gaussian", "macro"] = "gaussian"
