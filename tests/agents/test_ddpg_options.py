@@ -544,6 +544,23 @@ def test_free_kick_egocentric_teammate_features_by_hand():
     np.testing.assert_array_equal(free_kick_egocentric_teammate(batch)[1], free_kick_egocentric_teammate(batch[1]))
 
 
+def test_free_kick_no_time_drops_exactly_the_time_bits():
+    from agents.ddpg.features import free_kick_no_time
+
+    obs = free_kick_observation()
+    obs[13:] = [0, 1, 0, 1, 1]  # 11 s
+    features = free_kick_no_time(obs)
+    assert features.shape == (13,) and features.dtype == np.float32
+    np.testing.assert_array_equal(features, obs[:13])
+    # Two states that differ only in their clock read the same.
+    later = obs.copy()
+    later[13:] = [1, 0, 1, 0, 0]
+    np.testing.assert_array_equal(free_kick_no_time(later), features)
+    np.testing.assert_array_equal(free_kick_no_time(np.stack([obs, later])), np.stack([features, features]))
+    with pytest.raises(ValueError, match=r"'free_kick_no_time' needs the free kick's 18-value observation.*\(13,\)"):
+        free_kick_no_time(features)
+
+
 def test_observation_features_feed_the_networks_and_the_buffer():
     from agents.ddpg.features import free_kick_egocentric
 
@@ -566,7 +583,8 @@ def test_observation_features_refuse_what_they_cannot_read():
     with pytest.raises(ValueError, match=r"observation_features='free_kick_egocentric'.*observation_scaling: none"):
         small(observation_features="free_kick_egocentric", observation_scaling="box").validate()
     expected = (
-        r"observation_features: expected one of \['none', 'free_kick_egocentric', 'free_kick_egocentric_teammate'\]"
+        r"observation_features: expected one of "
+        r"\['none', 'free_kick_egocentric', 'free_kick_egocentric_teammate', 'free_kick_no_time'\]"
     )
     with pytest.raises(ValueError, match=expected):
         build(spec(), small(observation_features="egocentric"))

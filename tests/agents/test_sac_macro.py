@@ -229,26 +229,29 @@ def test_bad_macro_configs_name_the_key(options, message):
         build(team_spec(), Config(**{**SMALL, **options}))
 
 
-def test_teammate_features_feed_the_macro_team_and_its_fused_update():
-    """``free_kick_egocentric_teammate`` on the JAL's 18-value view: 48 inputs, stored as features, updated."""
-    from agents.ddpg.features import free_kick_egocentric_teammate
+@pytest.mark.parametrize(
+    ("features_name", "inputs"), [("free_kick_egocentric_teammate", 48), ("free_kick_no_time", 13)]
+)
+def test_input_features_feed_the_macro_team_and_its_fused_update(features_name, inputs):
+    """Input features on the JAL's 18-value view: the networks' inputs, stored as features, updated."""
+    from agents.ddpg.features import FEATURES
 
     space = spaces.Box(np.tile(LOW, 2), np.tile(HIGH, 2))
     spec = LearnerSpec(
         "team", ("team",), spaces.Box(-10, 10, (18,)), space, np.random.SeedSequence(0), ("attacker_0", "attacker_1")
     )
-    config = Config(**SMALL, observation_features="free_kick_egocentric_teammate", update_impl="fused")
+    config = Config(**SMALL, observation_features=features_name, update_impl="fused")
     learner = build(spec, config)
-    assert learner.actor.in_size == 48 and learner.critics[0].in_size == 48 + 10
+    assert learner.actor.in_size == inputs and learner.critics[0].in_size == inputs + 10
     rng = np.random.default_rng(0)
     observations = rng.uniform(-3, 3, size=(17, 18)).astype(np.float32)
     for obs, next_obs in itertools.pairwise(observations):
         action = rng.uniform(np.tile(LOW, 2), 1.0).astype(np.float32)
         learner.observe(Transition("team", obs, action, 1.0, next_obs, 1.0, False, False))
     stored = learner.buffer.storage.numpy()[:16]
-    np.testing.assert_array_equal(
-        stored[:, learner.buffer.obs_columns], free_kick_egocentric_teammate(observations[:-1])
-    )
+    feature_map = FEATURES[features_name][0]
+    np.testing.assert_array_equal(stored[:, learner.buffer.obs_columns], feature_map(observations[:-1]))
+    np.testing.assert_array_equal(stored[:, learner.buffer.next_obs_columns], feature_map(observations[1:]))
     before = [p.detach().clone() for p in learner.actor.parameters()]
     learner.end_episode()
     assert any(not torch.equal(b, p) for b, p in zip(before, learner.actor.parameters(), strict=True))
