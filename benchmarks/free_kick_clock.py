@@ -6,9 +6,10 @@ script replays a run's validation episodes (the run's ``eval.seed`` on, explorat
 checkpoint, as ``benchmarks/free_kick_starts.py``) and, at each decision of attacker_0 while the ball
 still lies on its free-kick spot (the kicker lining up its first kick), asks the policy again on the same
 observation with its clock one second earlier and one second later. A decision is *clock-keyed* when
-one of those changes turns the walk into a kick or the kick into a walk. The table counts those
-decisions per start band: the kicker angle ``b`` below 12° (the kicker nearly straight behind the ball,
-where one walk around it does not line up the pass) and from 12° on.
+one of those changes turns the walk into a kick or the kick into a walk. The table counts the
+decisions, the kicks and the walks, and the clock-keyed ones among them, per start band: the kicker
+angle ``b`` below 12° (the kicker nearly straight behind the ball, where one walk around it does not
+line up the pass) and from 12° on.
 
     python benchmarks/free_kick_clock.py runs/fk/repro_sac_macro_budget/jal/seed_1
 
@@ -98,16 +99,21 @@ def decisions(policies: Any, episodes: int, seed: int) -> list[tuple[float, int,
 
 
 def table(runs: dict[str, list[tuple[float, int, bool, bool]]]) -> str:
-    """Markdown: per run and start band, the lining-up decisions, the kicks among them, the clock-keyed."""
+    """Markdown: per run and start band, the lining-up decisions, then the kicks and the walks among
+    them, each with how many of them are clock-keyed in brackets."""
     lines = [
-        "| run | b < 12°: decisions | kicks | clock-keyed | b ≥ 12°: decisions | kicks | clock-keyed |",
+        "| run | b < 12°: decisions | kicks (clock-keyed) | walks (clock-keyed) "
+        "| b ≥ 12°: decisions | kicks (clock-keyed) | walks (clock-keyed) |",
         "|---|---|---|---|---|---|---|",
     ]
     for name, rows in runs.items():
         cells = []
         for inside in (lambda b: b < HARD_ANGLE, lambda b: b >= HARD_ANGLE):
             band = [r for r in rows if inside(r[0])]
-            cells += [str(len(band)), str(sum(r[2] for r in band)), str(sum(r[3] for r in band))]
+            cells.append(str(len(band)))
+            for kicks in (True, False):
+                chosen = [r for r in band if r[2] == kicks]
+                cells.append(f"{len(chosen)} ({sum(r[3] for r in chosen)})")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

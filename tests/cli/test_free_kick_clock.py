@@ -55,7 +55,8 @@ def test_a_policy_that_kicks_by_the_clock_is_found_out(clock, tmp_path):
     hard = sum(b < clock.HARD_ANGLE for b, *_ in rows) // 2  # episodes from the starts below 12°
     easy = 2 - hard
     row = clock.table({"run": rows}).splitlines()[2]
-    assert row == f"| run | {2 * hard} | {hard} | {2 * hard} | {2 * easy} | {easy} | {2 * easy} |"
+    each = [f"{2 * n} | {n} ({n}) | {n} ({n})" for n in (hard, easy)]  # every decision clock-keyed
+    assert row == f"| run | {each[0]} | {each[1]} |"
 
 
 def test_a_policy_without_the_clock_never_depends_on_it(clock, tmp_path):
