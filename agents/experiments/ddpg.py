@@ -109,7 +109,8 @@ PRESETS = {
         "runs/reproduce_sac_macro",
     ),
     # The macro head on the schedule that fits ten JAL runs of 50 000 episodes into about two hours of two
-    # cores: one update per episode, step sizes falling from 0.004 to 0.001 (sac_jal_macro_budget.yaml).
+    # cores: one update per episode, step sizes falling from 0.004 to 0.001, and the JAL's networks reading
+    # the observation without its clock (sac_jal_macro_budget.yaml).
     "sac_macro_budget": Preset(
         Path("configs/free_kick/reproduce_sac_macro_budget.yaml"),
         {
@@ -510,8 +511,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="which run configs: the paper's (ddpg_il.yaml, ddpg_jal.yaml; default), the efficient DDPG ones "
         "(ddpg_il_efficient.yaml, ddpg_jal_efficient.yaml), soft actor-critic's (sac_il_efficient.yaml, "
         "sac_jal_efficient.yaml), soft actor-critic's with the macro head (sac_il_macro.yaml, "
-        "sac_jal_macro.yaml) or the macro head on one update per episode with falling step sizes "
-        "(sac_jal_macro_budget.yaml; JAL only by default); it picks the default reproduce config and --out",
+        "sac_jal_macro.yaml) or the macro head on one update per episode with falling step sizes, the JAL "
+        "without the clock (sac_jal_macro_budget.yaml; JAL only by default); it picks the default reproduce "
+        "config and --out",
     )
     parser.add_argument("--workers", type=int, default=None, help="runs in parallel (key jobs; default: the config's)")
     parser.add_argument(

@@ -1,12 +1,13 @@
 # `marl reproduce ddpg --approach sac_macro_budget`: the free-kick paper's experiment (10 runs, validation
 # every 200 episodes on 50 seeded episodes with exploration off) with soft actor-critic's macro head on
 # the schedule that fits the budget of this project's 2-core machine: configs/free_kick/
-# sac_jal_macro_budget.yaml (one update per episode, falling step sizes; sac_il_macro_budget.yaml is its
-# IL twin). docs/results/ddpg_efficient.md (round fourteen) has what it measured: ten JAL runs of 50 000
-# episodes, two at a time, in about two hours of both cores.
+# sac_jal_macro_budget.yaml (one update per episode, falling step sizes, the networks reading the
+# observation without its clock). docs/results/ddpg_efficient.md (round eighteen) has what it
+# measured: ten JAL runs of 50 000 episodes, two at a time, in about two hours of both cores.
 #
 # JAL only by default (the budget is for the ten JAL runs); `--set "approaches=[il, jal]"` adds IL on the
-# same schedule, a little less time again (an IL run took about 1 170 CPU seconds here, a JAL run about
+# same schedule (sac_il_macro_budget.yaml), whose networks still read the clock, as its ten measured
+# runs did: a little less time again (an IL run took about 1 170 CPU seconds here, a JAL run about
 # 1 350; the ten IL runs took 1 h 44 min; docs/results/ddpg_efficient.md, rounds sixteen and
 # seventeen). Runs resume: rerunning the command continues every run from its newest checkpoint.
 # `--backend ray` spreads the runs over a Ray cluster. Its outputs go to runs/reproduce_sac_macro_budget

@@ -4,7 +4,9 @@
 # and critics' Adam step sizes falling linearly from 0.004 to 0.001 over 50 000 updates and target step
 # tau 0.02. The paper's problem, networks, gamma and replay size are unchanged; validation is the
 # paper's protocol. It gives IL the JAL's schedule for a comparison on the same budget;
-# docs/results/ddpg_efficient.md says what of it was measured.
+# docs/results/ddpg_efficient.md says what of it was measured (rounds sixteen and seventeen, ten seeds).
+# Unlike the JAL's budget config its networks still read the five time bits (observation_features:
+# none): that is how its ten seeds were measured; without the clock it has not been run yet.
 name: sac_il_macro_budget_free_kick
 seed: 0
 env:

@@ -4,9 +4,12 @@
 # computation in hand-written passes), the actor's and critics' Adam step sizes falling linearly from
 # 0.004 to 0.001 over 50 000 updates (four times the committed 0.001 at first, what four updates per
 # episode move, and the committed step at the end) and target step tau 0.02; the temperatures' step
-# size stays 0.001. The paper's problem, networks, gamma and replay size are unchanged; validation is
-# the paper's protocol (every 200 episodes, 50 seeded episodes, no exploration).
-# docs/results/ddpg_efficient.md (round fourteen) has what it measured.
+# size stays 0.001. The networks read the observation without its five time bits
+# (observation_features: free_kick_no_time): with the clock the policies kick at 1 s whatever the
+# first walk left the kicker facing, and the starts that need a second walk stay closed. The paper's
+# problem, networks, gamma and replay size are unchanged; validation is the paper's protocol (every
+# 200 episodes, 50 seeded episodes, no exploration). docs/results/ddpg_efficient.md (round eighteen)
+# has what it measured; round fourteen's runs are this file with observation_features: none.
 name: sac_jal_macro_budget_free_kick
 seed: 0
 env:
@@ -42,7 +45,7 @@ learners:
       priority_alpha: 0.6
       priority_beta: 0.4
       priority_beta_updates: 200000
-      observation_features: none
+      observation_features: free_kick_no_time
       policy: macro
       discrete_target_entropy: 0.3
 train:
