@@ -20,7 +20,6 @@ a second per run.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -29,12 +28,14 @@ from typing import Any
 import numpy as np
 
 import agents
-from agents.experiments.free_kick_validation import VALIDATION_EPISODES, check_free_kick
+from agents.ddpg.features import FREE_KICK_OBS_SIZE, FREE_KICK_TIME_BITS
+from agents.experiments.free_kick_validation import check_free_kick
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # benchmarks/ is scripts, not a package
-from free_kick_starts import kicker_angle
+from free_kick_starts import kicker_angle, parse_replay_args, replay_parser
 
-TIME_BITS = slice(13, 18)  # the observation's clock, most significant bit first
+# the observation's clock, most significant bit first
+TIME_BITS = slice(FREE_KICK_OBS_SIZE - FREE_KICK_TIME_BITS, FREE_KICK_OBS_SIZE)
 HARD_ANGLE = 12.0  # degrees: below it, one walk around the ball does not line up the pass
 
 
@@ -119,15 +120,7 @@ def table(runs: dict[str, list[tuple[float, int, bool, bool]]]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("runs", nargs="+", help="free-kick run directories (their newest checkpoint plays)")
-    parser.add_argument(
-        "--episodes", type=int, default=VALIDATION_EPISODES, help=f"episodes per run (default {VALIDATION_EPISODES})"
-    )
-    parser.add_argument("--seed", type=int, help="first episode seed (default: each run's eval.seed)")
-    args = parser.parse_args(argv)
-    if args.episodes < 1:
-        parser.error(f"--episodes {args.episodes}: expected a positive number of episodes")
+    args = parse_replay_args(replay_parser(__doc__.split("\n\n")[0]), argv)
     runs = {"/".join(Path(run).parts[-2:]): replay(run, args.episodes, args.seed) for run in args.runs}
     print(table(runs))
     return 0

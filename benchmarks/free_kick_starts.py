@@ -105,17 +105,29 @@ def plot(runs: dict[str, list[tuple[float, float, str]]], path: Path) -> None:
     plt.close(fig)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def replay_parser(description: str) -> argparse.ArgumentParser:
+    """The arguments of a script that replays runs' validation episodes: the runs, ``--episodes``, ``--seed``."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("runs", nargs="+", help="free-kick run directories (their newest checkpoint plays)")
     parser.add_argument(
         "--episodes", type=int, default=VALIDATION_EPISODES, help=f"episodes per run (default {VALIDATION_EPISODES})"
     )
     parser.add_argument("--seed", type=int, help="first episode seed (default: each run's eval.seed)")
-    parser.add_argument("--plot", type=Path, help="write the scatter of outcomes over the two draws here")
+    return parser
+
+
+def parse_replay_args(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> argparse.Namespace:
+    """``parser``'s arguments, a non-positive ``--episodes`` refused by name."""
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes {args.episodes}: expected a positive number of episodes")
+    return args
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = replay_parser(__doc__.split("\n\n")[0])
+    parser.add_argument("--plot", type=Path, help="write the scatter of outcomes over the two draws here")
+    args = parse_replay_args(parser, argv)
     runs = {"/".join(Path(run).parts[-2:]): replay(run, args.episodes, args.seed) for run in args.runs}
     print(band_table(runs))
     if args.plot is not None:
