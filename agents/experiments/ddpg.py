@@ -109,8 +109,8 @@ PRESETS = {
         "runs/reproduce_sac_macro",
     ),
     # The macro head on the schedule that fits ten JAL runs of 50 000 episodes into about two hours of two
-    # cores: one update per episode, step sizes falling from 0.004 to 0.001, and the JAL's networks reading
-    # the observation without its clock (sac_jal_macro_budget.yaml).
+    # cores: one update per episode, step sizes falling from 0.004 to 0.001, and the networks reading the
+    # observation without its clock (sac_jal_macro_budget.yaml, for IL sac_il_macro_budget.yaml).
     "sac_macro_budget": Preset(
         Path("configs/free_kick/reproduce_sac_macro_budget.yaml"),
         {

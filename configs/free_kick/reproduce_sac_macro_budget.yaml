@@ -6,10 +6,10 @@
 # measured: ten JAL runs of 50 000 episodes, two at a time, in about two hours of both cores.
 #
 # JAL only by default (the budget is for the ten JAL runs); `--set "approaches=[il, jal]"` adds IL on the
-# same schedule (sac_il_macro_budget.yaml), whose networks still read the clock, as its ten measured
-# runs did: a little less time again (an IL run took about 1 170 CPU seconds here, a JAL run about
-# 1 350; the ten IL runs took 1 h 44 min; docs/results/ddpg_efficient.md, rounds sixteen and
-# seventeen). Runs resume: rerunning the command continues every run from its newest checkpoint.
+# same schedule and the same inputs without the clock (sac_il_macro_budget.yaml): a little less time
+# again (an IL run took 850-1 230 CPU seconds here, a JAL run 1 310-1 630; the ten IL runs took
+# 1 h 29 min; docs/results/ddpg_efficient.md, round nineteen). Runs resume: rerunning the
+# command continues every run from its newest checkpoint.
 # `--backend ray` spreads the runs over a Ray cluster. Its outputs go to runs/reproduce_sac_macro_budget
 # by default.
 il_config: configs/free_kick/sac_il_macro_budget.yaml

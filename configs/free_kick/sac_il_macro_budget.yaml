@@ -4,9 +4,10 @@
 # and critics' Adam step sizes falling linearly from 0.004 to 0.001 over 50 000 updates and target step
 # tau 0.02. The paper's problem, networks, gamma and replay size are unchanged; validation is the
 # paper's protocol. It gives IL the JAL's schedule for a comparison on the same budget;
-# docs/results/ddpg_efficient.md says what of it was measured (rounds sixteen and seventeen, ten seeds).
-# Unlike the JAL's budget config its networks still read the five time bits (observation_features:
-# none): that is how its ten seeds were measured; without the clock it has not been run yet.
+# Like the JAL's budget config its networks read the observation without its five time bits
+# (observation_features: free_kick_no_time), so that the two approaches differ only in how they share
+# the team's decisions. docs/results/ddpg_efficient.md has what it measured: round nineteen (ten seeds
+# without the clock); rounds sixteen and seventeen ran this file with observation_features: none.
 name: sac_il_macro_budget_free_kick
 seed: 0
 env:
@@ -39,7 +40,7 @@ learners:
       priority_alpha: 0.6
       priority_beta: 0.4
       priority_beta_updates: 200000
-      observation_features: none
+      observation_features: free_kick_no_time
       policy: macro
       discrete_target_entropy: 0.3
 train:

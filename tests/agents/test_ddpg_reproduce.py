@@ -243,8 +243,8 @@ BUDGET_SCHEDULE = {
 }
 
 
-# What the JAL's budget config changes on top: its networks read the observation without the clock.
-BUDGET_INPUTS = {"il": {}, "jal": {"observation_features": "free_kick_no_time"}}
+# What both budget configs change on top: their networks read the observation without the clock.
+BUDGET_INPUTS = {approach: {"observation_features": "free_kick_no_time"} for approach in ("il", "jal")}
 
 
 @pytest.mark.parametrize("approach", ["il", "jal"])
