@@ -511,9 +511,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="which run configs: the paper's (ddpg_il.yaml, ddpg_jal.yaml; default), the efficient DDPG ones "
         "(ddpg_il_efficient.yaml, ddpg_jal_efficient.yaml), soft actor-critic's (sac_il_efficient.yaml, "
         "sac_jal_efficient.yaml), soft actor-critic's with the macro head (sac_il_macro.yaml, "
-        "sac_jal_macro.yaml) or the macro head on one update per episode with falling step sizes, the JAL "
-        "without the clock (sac_jal_macro_budget.yaml; JAL only by default); it picks the default reproduce "
-        "config and --out",
+        "sac_jal_macro.yaml) or the macro head on one update per episode with falling step sizes, without "
+        "the clock (sac_il_macro_budget.yaml, sac_jal_macro_budget.yaml; JAL only by default); it picks the "
+        "default reproduce config and --out",
     )
     parser.add_argument("--workers", type=int, default=None, help="runs in parallel (key jobs; default: the config's)")
     parser.add_argument(

@@ -3,7 +3,7 @@
 # sac_il_macro.yaml with one update of 1024 per episode instead of four (the fused update), the actor's
 # and critics' Adam step sizes falling linearly from 0.004 to 0.001 over 50 000 updates and target step
 # tau 0.02. The paper's problem, networks, gamma and replay size are unchanged; validation is the
-# paper's protocol. It gives IL the JAL's schedule for a comparison on the same budget;
+# paper's protocol. It gives IL the JAL's schedule for a comparison on the same budget.
 # Like the JAL's budget config its networks read the observation without its five time bits
 # (observation_features: free_kick_no_time), so that the two approaches differ only in how they share
 # the team's decisions. docs/results/ddpg_efficient.md has what it measured: round nineteen (ten seeds

@@ -244,7 +244,7 @@ BUDGET_SCHEDULE = {
 
 
 # What both budget configs change on top: their networks read the observation without the clock.
-BUDGET_INPUTS = {approach: {"observation_features": "free_kick_no_time"} for approach in ("il", "jal")}
+BUDGET_INPUTS = {"observation_features": "free_kick_no_time"}
 
 
 @pytest.mark.parametrize("approach", ["il", "jal"])
@@ -253,7 +253,7 @@ def test_the_budget_configs_are_the_macro_configs_on_the_one_update_schedule(app
     budget = load_run_config(f"configs/free_kick/sac_{approach}_macro_budget.yaml")
     (name, learner), (budget_name, budget_learner) = *macro.learners.items(), *budget.learners.items()
     assert budget_name == name
-    changed = {**BUDGET_SCHEDULE, **BUDGET_INPUTS[approach]}
+    changed = {**BUDGET_SCHEDULE, **BUDGET_INPUTS}
     assert budget_learner.config == dataclasses.replace(learner.config, **changed)
     assert dataclasses.replace(budget_learner, config=learner.config) == learner
     assert (budget.env, budget.train, budget.eval) == (macro.env, macro.train, macro.eval)
@@ -273,7 +273,7 @@ def test_the_sac_macro_budget_approach_trains_jal_on_the_budget_schedule(tmp_pat
     assert "| JAL | 1 x 4 | 0/1 |" in capsys.readouterr().out
     assert not (out / "il").exists()  # JAL only unless approaches says otherwise
     recorded = load_run_config(out / "jal" / "seed_0" / "config.yaml").learners["team"].config
-    expected = {**BUDGET_SCHEDULE, **BUDGET_INPUTS["jal"]}
+    expected = {**BUDGET_SCHEDULE, **BUDGET_INPUTS}
     assert {key: getattr(recorded, key) for key in expected} == expected
     # Outside a clone the built-in keys stand in for the file (jobs: the dataclass's default).
     monkeypatch.chdir(tmp_path)
