@@ -14,8 +14,10 @@ one trained with another config is refused. Then :func:`summarise` writes into `
 - ``results.md`` (also written as ``table.md``): per approach the runs reaching a perfect validation,
   the episodes to the first validation goal, to a validation goal rate of 0.5 and to the first perfect
   validation (median and range over seeds, and how many did not get there), the final goal rate, beside
-  the paper's numbers; then one row per run: its first validation at a goal rate of 0.8 and how many
-  reached it, its best validation, the mean of its last ten, its final goal rate and team return;
+  the paper's numbers; then one row per run: its first training goal and its training goals in the
+  first 10 000 episodes (a run with none rarely learns later), its first validation at a goal rate of
+  0.8 and how many reached it, its best validation, the mean of its last ten, its final goal rate and
+  team return;
 - ``goal_rate.png``: validation goal rate against training episodes (mean and spread over seeds, and
   every seed thinly);
 - ``training_return.png``: training return per episode (smoothed; mean and spread over seeds);
@@ -247,6 +249,10 @@ HALF = 0.5  # the middle milestone of the table: the first validation in which h
 # machine's budget can be asked to reach (docs/results/ddpg_efficient.md sets its target with it).
 HIGH = 0.8
 LAST_VALIDATIONS = 10  # the per-run table's "mean of the last" window: one validation alone is noisy
+# The per-run table's early window: on the budget preset's sweeps, runs with no training goal in their
+# first 10 000 episodes (a fifth of the budget) almost never reached 0.8 later, and runs with one mostly
+# did (docs/results/ddpg_efficient.md, "Round twenty-two"), so the table shows the count as a diagnostic.
+EARLY_EPISODES = 10_000
 
 
 @dataclass
@@ -345,6 +351,19 @@ def _train_returns(rows: list[dict[str, Any]], approach: str) -> tuple[np.ndarra
     return numbers, values
 
 
+def training_goals(rows: Iterable[Mapping[str, Any]], early: int = EARLY_EPISODES) -> tuple[int | None, int]:
+    """The first training episode that ended in a goal (None: none did) and how many of the first
+    ``early`` episodes did, from a run's history rows (exploration on, as trained)."""
+    first, count = None, 0
+    for row in rows:
+        if row.get("kind") != "episode" or row.get("outcome") != "goal":
+            continue
+        episode = int(row["episode"])
+        first = episode if first is None else min(first, episode)
+        count += episode <= early
+    return first, count
+
+
 def summarise(config: ReproduceConfig, out: str | Path, plots: bool = True) -> dict[str, Any]:
     """Read every run under ``out``; write results.json, results.md (also as table.md) and (``plots``) the
     figures."""
@@ -369,8 +388,11 @@ def summarise(config: ReproduceConfig, out: str | Path, plots: bool = True) -> d
             # The final policy once more on the team reward: IL and JAL compared on the same return.
             final, _ = validate_run(run_dir, episodes=VALIDATION_EPISODES)
             team_returns[approach][seed] = final
+            first_training_goal, early_training_goals = training_goals(rows)
             results["runs"][f"{approach}/seed_{seed}"] = {
                 **verdict.as_dict(),
+                "first_training_goal": first_training_goal,
+                "early_training_goals": early_training_goals,
                 "final_team_validation": asdict(final),
                 "goal_rates": [[v.episode, v.goal_rate] for v in validations],
                 "validation_returns": [[v.episode, v.mean_return] for v in validations],
@@ -457,15 +479,19 @@ def format_table(results: dict[str, Any]) -> str:
 def format_run_table(results: dict[str, Any], high: float = HIGH) -> str:
     """The per-run table (Markdown), one row per approach and seed, from ``results["runs"]``.
 
-    Each row: the first validation with a goal rate of at least ``high``, how many validations reached it
-    (of how many), the best validation and its episode, the mean of the last ten validations, the final
-    goal rate and the final policy's team return; beneath, per approach, how many runs reached ``high``.
+    Each row: the first training episode that scored and how many of the first ``EARLY_EPISODES`` did
+    (a run with none rarely learns later: the count is a diagnostic), the first validation with a goal
+    rate of at least ``high``, how many validations reached it (of how many), the best validation and its
+    episode, the mean of the last ten validations, the final goal rate and the final policy's team
+    return; beneath, per approach, how many runs reached ``high``. Results written before the training
+    goals were recorded show ``-`` in their columns.
     """
     check_goal_rate(high)
     lines = [
-        f"| run | first validation ≥ {high:g} | validations ≥ {high:g} | best validation (episode) "
+        f"| run | first training goal | training goals in the first {EARLY_EPISODES} episodes "
+        f"| first validation ≥ {high:g} | validations ≥ {high:g} | best validation (episode) "
         f"| mean of the last {LAST_VALIDATIONS} | final goal rate | final policy's team return |",
-        "|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     reached: dict[str, list[bool]] = {}
     for name, run in results["runs"].items():
@@ -478,8 +504,12 @@ def format_run_table(results: dict[str, Any], high: float = HIGH) -> str:
         team = run.get("final_team_validation", {}).get("mean_return")
         approach, seed = name.split("/")
         reached.setdefault(approach, []).append(first is not None)
+        first_training = run.get("first_training_goal")
+        early = run.get("early_training_goals")
         lines.append(
-            f"| {approach.upper()} {seed.replace('_', ' ')} | {first if first is not None else '-'} "
+            f"| {approach.upper()} {seed.replace('_', ' ')} "
+            f"| {first_training if first_training is not None else '-'} | {early if early is not None else '-'} "
+            f"| {first if first is not None else '-'} "
             f"| {sum(rate >= high for _, rate in rates)} of {len(rates)} | {best:.2f} ({best_episode}) "
             f"| {last:.2f} | {rates[-1][1]:.2f} | {f'{team:.2f}' if team is not None else '-'} |"
         )

@@ -19,6 +19,7 @@ from agents.experiments.ddpg import (
     load_config,
     milestone_cell,
     summarise_approach,
+    training_goals,
 )
 from agents.experiments.free_kick_validation import RunValidation, Validation, first_reaching
 
@@ -39,7 +40,8 @@ def test_reproduce_ddpg_runs_every_seed_and_writes_table_curves_and_trajectories
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "| IL | 2 x 4 | 0/2 |" in printed and "| JAL | 2 x 4 |" in printed
-    assert "| JAL seed 1 | - | 0 of 2 |" in printed and "JAL: 0 of 2 runs reach 0.8." in printed  # the per-run table
+    # the per-run table: no training goal in 4 episodes, no validation at 0.8
+    assert "| JAL seed 1 | - | 0 | - | 0 of 2 |" in printed and "JAL: 0 of 2 runs reach 0.8." in printed
     results = json.loads((out / "results.json").read_text())
     assert set(results["runs"]) == {"il/seed_0", "il/seed_1", "jal/seed_0", "jal/seed_1"}
     for run in results["runs"].values():
@@ -155,18 +157,35 @@ def test_the_run_table_counts_the_validations_at_the_bar_and_the_runs_that_reach
         "jal/seed_3": {
             "goal_rates": [[200 * (k + 1), r] for k, r in enumerate(rates)],
             "final_team_validation": {"mean_return": 21.5},
+            "first_training_goal": 4396,
+            "early_training_goals": 47,
         },
-        "jal/seed_4": {"goal_rates": [[200, 0.0], [400, 0.78]]},  # never at 0.8, no team validation
+        # never at 0.8, no team validation, written before the training goals were recorded
+        "jal/seed_4": {"goal_rates": [[200, 0.0], [400, 0.78]]},
+        "jal/seed_5": {"goal_rates": [[200, 0.0]], "first_training_goal": None, "early_training_goals": 0},
     }
     table = format_run_table({"runs": runs}).splitlines()
-    assert table[0].startswith("| run | first validation ≥ 0.8 | validations ≥ 0.8 | best validation (episode) |")
+    assert table[0].startswith(
+        "| run | first training goal | training goals in the first 10000 episodes | first validation ≥ 0.8 "
+        "| validations ≥ 0.8 | best validation (episode) |"
+    )
     # first at 600; 3 of 15 at or above 0.8; best 0.84 first at 1000; the last ten average 0.624
-    assert table[2] == "| JAL seed 3 | 600 | 3 of 15 | 0.84 (1000) | 0.62 | 0.60 | 21.50 |"
-    assert table[3] == "| JAL seed 4 | - | 0 of 2 | 0.78 (400) | 0.39 | 0.78 | - |"
-    assert table[-1] == "JAL: 1 of 2 runs reach 0.8."
-    assert "| JAL seed 4 | 400 |" in format_run_table({"runs": runs}, high=0.75)
+    assert table[2] == "| JAL seed 3 | 4396 | 47 | 600 | 3 of 15 | 0.84 (1000) | 0.62 | 0.60 | 21.50 |"
+    assert table[3] == "| JAL seed 4 | - | - | - | 0 of 2 | 0.78 (400) | 0.39 | 0.78 | - |"
+    assert table[4] == "| JAL seed 5 | - | 0 | - | 0 of 1 | 0.00 (200) | 0.00 | 0.00 | - |"
+    assert table[-1] == "JAL: 1 of 3 runs reach 0.8."
+    assert "| JAL seed 4 | - | - | 400 |" in format_run_table({"runs": runs}, high=0.75)
     with pytest.raises(ValueError, match=r"goal_rate: expected a number in \(0, 1\], got 0"):
         format_run_table({"runs": runs}, high=0)
+
+
+def test_training_goals_are_the_first_scoring_episode_and_the_early_count():
+    outcomes = {3: "goal", 5: "out", 8: "goal", 11: "goal", 12: "goal"}
+    rows = [{"kind": "episode", "episode": k, "outcome": outcomes.get(k, "out")} for k in range(1, 14)]
+    rows.insert(4, {"kind": "eval", "episode": 4, "outcome/goal": 50})  # validations are not training goals
+    assert training_goals(rows, early=10) == (3, 2)  # goals at 3 and 8 in the first 10; 11 and 12 after
+    assert training_goals(rows, early=11) == (3, 3)  # the window's last episode counts
+    assert training_goals([r for r in rows if r.get("outcome") != "goal"]) == (None, 0)
 
 
 def test_first_reaching_takes_a_goal_rate_in_the_unit_interval():
