@@ -353,15 +353,10 @@ def _train_returns(rows: list[dict[str, Any]], approach: str) -> tuple[np.ndarra
 
 def training_goals(rows: Iterable[Mapping[str, Any]], early: int = EARLY_EPISODES) -> tuple[int | None, int]:
     """The first training episode that ended in a goal (None: none did) and how many of the first
-    ``early`` episodes did, from a run's history rows (exploration on, as trained)."""
-    first, count = None, 0
-    for row in rows:
-        if row.get("kind") != "episode" or row.get("outcome") != "goal":
-            continue
-        episode = int(row["episode"])
-        first = episode if first is None else min(first, episode)
-        count += episode <= early
-    return first, count
+    ``early`` episodes did, from a run's history rows in training order (a resume cuts the history
+    back to its checkpoint, so no episode appears twice); exploration on, as trained."""
+    goals = [int(row["episode"]) for row in rows if row.get("kind") == "episode" and row.get("outcome") == "goal"]
+    return (goals[0] if goals else None), sum(episode <= early for episode in goals)
 
 
 def summarise(config: ReproduceConfig, out: str | Path, plots: bool = True) -> dict[str, Any]:
