@@ -14,6 +14,11 @@ every training, evaluation, sweep, reproduction and benchmark budget to a smoke-
 :func:`test_pages_with_budgets_name_the_quick_variable` checks. So the commands on the page are the
 commands that run, only the budget shrinks.
 
+Start-up: the ``marl`` and ``python SCRIPT.py`` commands run through a fork server
+(tests/docs/forkserver.py) that has imported torch and matplotlib once, because a quick command spends
+most of its time importing them; each command still runs in a process of its own, from the page's scratch
+copy, with its own arguments, environment, streams and exit status.
+
 A block that cannot run here carries a visible marker on the line before its fence, with its reason::
 
     <!-- snippet: skip (needs the RLlib environment of its own, .venv-rllib) -->
@@ -33,6 +38,8 @@ import shlex
 import shutil
 import subprocess
 import sys
+import tempfile
+import time
 import traceback
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -42,10 +49,13 @@ import pytest
 
 from agents.cli import main
 from agents.commands import QUICK_ENV, QUICK_EPISODES, quick_cap
+from tests.docs.forkserver import SOCKET_ENV
+
+FORKSERVER = Path(__file__).with_name("forkserver.py")
 
 ROOT = Path(__file__).resolve().parents[2]
-# One command's limit: a hung command fails its snippet instead of the whole run. The module takes two
-# to three minutes on two busy cores, each command a few seconds.
+# One command's limit: a hung command fails its snippet instead of the whole run. A quick command takes
+# one to three seconds through the fork server.
 COMMAND_TIMEOUT_S = 120
 PYTHON_LANGS = {"python", "py"}
 SHELL_LANGS = {"bash", "sh", "shell", "console"}
@@ -210,6 +220,7 @@ class PageRun:
     scratch: Path  # an empty directory for this page
     namespace: dict = field(default_factory=lambda: {"__name__": "__docs__"})
     results: dict[int, str | None] = field(default_factory=dict)  # index -> None (passed) or the failure
+    forkserver: Path | None = None  # the socket of a fork server the shell commands go through, if any
 
     @property
     def workdir(self) -> Path:
@@ -246,6 +257,8 @@ class PageRun:
     def _shell(self, snippet: Snippet) -> str | None:
         env = {**os.environ, **_snippet_env(self.scratch), "PYTHONPATH": str(self.workdir)}
         env["PATH"] = f"{_shims(self.scratch)}{os.pathsep}{env.get('PATH', '')}"
+        if self.forkserver is not None:
+            env[SOCKET_ENV] = str(self.forkserver)
         for number, command in enumerate(snippet.commands(), 1):
             try:
                 done = subprocess.run(
@@ -287,38 +300,65 @@ def _environment(values: dict[str, str]) -> Iterator[None]:
 def _shims(scratch: Path) -> Path:
     """A directory of ``marl``, ``python`` and ``python3`` that run this test's interpreter, first on the
     PATH: the commands run against the scratch copy (PYTHONPATH) with the packages the tests have,
-    whichever environment's ``marl`` the PATH would otherwise find."""
+    whichever environment's ``marl`` the PATH would otherwise find. Each goes through the fork server's
+    client (tests/docs/forkserver.py), which runs ``marl ...`` and ``python SCRIPT.py ...`` in a child of
+    the server when the environment names one, and execs the command itself otherwise."""
     shims = scratch / "bin"
     if not shims.exists():
         shims.mkdir()
-        python = shlex.quote(sys.executable)
-        for name, line in (
-            ("marl", f'exec {python} -m agents.cli "$@"'),
-            ("python", f'exec {python} "$@"'),
-            ("python3", f'exec {python} "$@"'),
-        ):
+        client = f"exec {shlex.quote(sys.executable)} -IS {shlex.quote(str(FORKSERVER))} client"
+        for name, kind in (("marl", "marl"), ("python", "python"), ("python3", "python")):
             path = shims / name
-            path.write_text(f"#!/bin/sh\n{line}\n")
+            path.write_text(f'#!/bin/sh\n{client} {kind} "$@"\n')
             path.chmod(0o755)
     return shims
+
+
+def start_forkserver(directory: Path) -> tuple[subprocess.Popen, Path]:
+    """Start tests/docs/forkserver.py serving on a socket in ``directory``; returns the process and the
+    socket's path, which appears once the server has imported its libraries and accepts (a few seconds).
+    The server ends with this process or on SIGTERM."""
+    path = directory / "server.sock"
+    env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
+    env.update(MPLBACKEND="Agg", MPLCONFIGDIR=str(directory / "mplconfig"))
+    with open(directory / "server.log", "w") as log:
+        server = subprocess.Popen(
+            [sys.executable, str(FORKSERVER), "serve", str(path)], stdin=subprocess.DEVNULL, stdout=log,
+            stderr=subprocess.STDOUT, env=env, cwd=directory,
+        )  # fmt: skip
+    return server, path
 
 
 class PageRuns(dict[str, PageRun]):
     """One :class:`PageRun` per page, made on first use, each in its own temporary directory."""
 
-    def __init__(self, tmp_path_factory: pytest.TempPathFactory) -> None:
+    def __init__(self, tmp_path_factory: pytest.TempPathFactory, forkserver: Path | None = None) -> None:
         super().__init__()
         self.tmp_path_factory = tmp_path_factory
+        self.forkserver = forkserver
 
     def __missing__(self, page: str) -> PageRun:
         scratch = self.tmp_path_factory.mktemp(re.sub(r"\W", "_", page))
-        self[page] = run = PageRun([s for s in SNIPPETS if s.page == page], scratch)
+        self[page] = run = PageRun([s for s in SNIPPETS if s.page == page], scratch, forkserver=self.forkserver)
         return run
 
 
 @pytest.fixture(scope="session")
-def page_runs(tmp_path_factory: pytest.TempPathFactory) -> PageRuns:
-    return PageRuns(tmp_path_factory)
+def page_runs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[PageRuns]:
+    """The pages' runs, their shell commands going through one fork server per test process.
+
+    The server is not waited for: until its socket appears (it imports torch first), the client runs
+    commands in fresh interpreters. A Unix socket's path is limited to about 100 bytes, so its directory
+    is a short one under the system's temporary directory rather than pytest's.
+    """
+    directory = Path(tempfile.mkdtemp(prefix="marl-snippets-"))
+    server, path = start_forkserver(directory)
+    try:
+        yield PageRuns(tmp_path_factory, forkserver=path)
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
+        shutil.rmtree(directory, ignore_errors=True)
 
 
 # -- the tests --------------------------------------------------------------------------------------
@@ -471,3 +511,83 @@ def test_marl_train_honours_the_quick_budget(monkeypatch: pytest.MonkeyPatch, tm
     assert main(["train", "--set", "train.episodes=500", "--out", str(out), "--progress", "off", "--no-plot"]) == 0
     assert (out / "checkpoints" / f"ep_{QUICK_EPISODES:08d}.ckpt").exists()
     assert f"episodes: {QUICK_EPISODES}" in (out / "config.yaml").read_text()  # the run records what it ran
+
+
+@pytest.fixture(scope="module")
+def forkserver_for_test() -> Iterator[tuple[subprocess.Popen, Path]]:
+    directory = Path(tempfile.mkdtemp(prefix="marl-fs-test-"))
+    server, path = start_forkserver(directory)
+    deadline = time.monotonic() + 120
+    while not path.exists() and server.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert path.exists(), f"the fork server did not start: {(directory / 'server.log').read_text()}"
+    yield server, path
+    server.terminate()
+    server.wait(timeout=30)
+    shutil.rmtree(directory, ignore_errors=True)
+
+
+PROBE = """\
+import os, sys
+import probe_lib
+print("argv", sys.argv[1:], "cwd", os.getcwd(), "probe", os.environ.get("PROBE"), "lib", probe_lib.WHERE)
+print("parent", os.getppid(), "path0", sys.path[0])
+print("to stderr", file=sys.stderr)
+if sys.argv[1] == "raise":
+    raise RuntimeError("the probe raised")
+sys.exit(int(sys.argv[1]))
+"""
+
+
+def _through_shims(tmp_path: Path, command: str, server: Path | None) -> subprocess.CompletedProcess:
+    """``command`` run in bash the way a page's command runs: the shims first on the PATH, ``tmp_path``
+    the working directory, ``tmp_path/lib`` the PYTHONPATH."""
+    env = {**os.environ, "PROBE": "seen", "PYTHONPATH": str(tmp_path / "lib")}
+    env["PATH"] = f"{_shims(tmp_path)}{os.pathsep}{env['PATH']}"
+    env.pop(SOCKET_ENV, None)
+    if server is not None:
+        env[SOCKET_ENV] = str(server)
+    return subprocess.run(["bash", "-c", command], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("served", [True, False], ids=["fork server", "no server"])
+def test_the_shims_run_a_script_as_a_fresh_interpreter_would(
+    served: bool, forkserver_for_test: tuple[subprocess.Popen, Path], tmp_path: Path
+) -> None:
+    """Through the fork server (a child of it runs the script) or without one (the script is exec'd):
+    the same arguments, working directory, environment, PYTHONPATH, both streams and exit status."""
+    server, path = forkserver_for_test
+    (tmp_path / "lib").mkdir()
+    (tmp_path / "lib" / "probe_lib.py").write_text("WHERE = 'lib'\n")
+    (tmp_path / "tools").mkdir()
+    (tmp_path / "tools" / "probe.py").write_text(PROBE)
+    done = _through_shims(tmp_path, "python tools/probe.py 3 'two words'", path if served else None)
+    assert done.returncode == 3, done.stderr
+    assert f"argv ['3', 'two words'] cwd {tmp_path} probe seen lib lib" in done.stdout
+    assert f"path0 {tmp_path / 'tools'}" in done.stdout
+    assert done.stderr == "to stderr\n"
+    assert (f"parent {server.pid}" in done.stdout) == served  # the server's child ran it, or not
+    raised = _through_shims(tmp_path, "python3 tools/probe.py raise", path if served else None)
+    assert raised.returncode == 1
+    assert "RuntimeError: the probe raised" in raised.stderr and raised.stderr.startswith("to stderr\nTraceback")
+    pipeline = "set -o pipefail; python tools/probe.py 0 | grep -c argv"
+    piped = _through_shims(tmp_path, pipeline, path if served else None)
+    assert (piped.returncode, piped.stdout) == (0, "1\n")
+
+
+def test_marl_through_the_fork_server_imports_the_page_copy_and_gives_its_status(
+    forkserver_for_test: tuple[subprocess.Popen, Path], tmp_path: Path
+) -> None:
+    """``marl`` runs as ``python -m agents.cli``: the package the PYTHONPATH names (a page's scratch copy),
+    argparse's status 2 for a bad subcommand, and a command's output."""
+    _, path = forkserver_for_test
+    copy = tmp_path / "lib"
+    shutil.copytree(ROOT / "agents", copy / "agents", ignore=COPY_IGNORE)
+    shutil.copytree(ROOT / "marl_envs", copy / "marl_envs", ignore=COPY_IGNORE)
+    init = copy / "agents" / "__init__.py"
+    init.write_text("import sys\nprint('the copy', file=sys.stderr)\n" + init.read_text())  # only the copy says so
+    listed = _through_shims(tmp_path, "marl envs", path)
+    assert listed.returncode == 0, listed.stderr
+    assert "free_kick" in listed.stdout and "the copy" in listed.stderr
+    bad = _through_shims(tmp_path, "marl no-such-command", path)
+    assert bad.returncode == 2 and "invalid choice" in bad.stderr
