@@ -251,7 +251,8 @@ HIGH = 0.8
 LAST_VALIDATIONS = 10  # the per-run table's "mean of the last" window: one validation alone is noisy
 # The per-run table's early window: on the budget preset's sweeps, runs with no training goal in their
 # first 10 000 episodes (a fifth of the budget) rarely reached 0.8 later (3 of 11) and runs with one
-# mostly did (27 of 30; docs/results/ddpg_efficient.md, "Round twenty-two"): a diagnostic worth a column.
+# mostly did (29 of 32; docs/results/ddpg_efficient.md, rounds twenty-two and twenty-three): a
+# diagnostic worth a column.
 EARLY_EPISODES = 10_000
 
 

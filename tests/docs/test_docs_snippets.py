@@ -314,10 +314,14 @@ def _shims(scratch: Path) -> Path:
     return shims
 
 
-def start_forkserver(directory: Path) -> tuple[subprocess.Popen, Path]:
-    """Start tests/docs/forkserver.py serving on a socket in ``directory``; returns the process and the
-    socket's path, which appears once the server has imported its libraries and accepts (a few seconds).
-    The server ends with this process or on SIGTERM."""
+@contextlib.contextmanager
+def running_forkserver(prefix: str, wait: bool = False) -> Iterator[tuple[subprocess.Popen, Path]]:
+    """tests/docs/forkserver.py serving on a socket in a fresh temporary directory, for the ``with``
+    block: yields the process and the socket's path, which appears once the server has imported its
+    libraries and accepts (a few seconds; ``wait`` blocks until then). A Unix socket's path is limited
+    to about 100 bytes, so the directory is a short one under the system's temporary directory rather
+    than pytest's. The server is stopped and its directory removed afterwards."""
+    directory = Path(tempfile.mkdtemp(prefix=prefix))
     path = directory / "server.sock"
     env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
     env.update(MPLBACKEND="Agg", MPLCONFIGDIR=str(directory / "mplconfig"))
@@ -326,7 +330,17 @@ def start_forkserver(directory: Path) -> tuple[subprocess.Popen, Path]:
             [sys.executable, str(FORKSERVER), "serve", str(path)], stdin=subprocess.DEVNULL, stdout=log,
             stderr=subprocess.STDOUT, env=env, cwd=directory,
         )  # fmt: skip
-    return server, path
+    try:
+        deadline = time.monotonic() + 120
+        while wait and not path.exists() and server.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        if wait and not path.exists():
+            raise RuntimeError(f"the fork server did not start: {(directory / 'server.log').read_text()}")
+        yield server, path
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
+        shutil.rmtree(directory, ignore_errors=True)
 
 
 class PageRuns(dict[str, PageRun]):
@@ -348,17 +362,10 @@ def page_runs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[PageRuns]:
     """The pages' runs, their shell commands going through one fork server per test process.
 
     The server is not waited for: until its socket appears (it imports torch first), the client runs
-    commands in fresh interpreters. A Unix socket's path is limited to about 100 bytes, so its directory
-    is a short one under the system's temporary directory rather than pytest's.
+    commands in fresh interpreters.
     """
-    directory = Path(tempfile.mkdtemp(prefix="marl-snippets-"))
-    server, path = start_forkserver(directory)
-    try:
+    with running_forkserver("marl-snippets-") as (_, path):
         yield PageRuns(tmp_path_factory, forkserver=path)
-    finally:
-        server.terminate()
-        server.wait(timeout=30)
-        shutil.rmtree(directory, ignore_errors=True)
 
 
 # -- the tests --------------------------------------------------------------------------------------
@@ -515,16 +522,8 @@ def test_marl_train_honours_the_quick_budget(monkeypatch: pytest.MonkeyPatch, tm
 
 @pytest.fixture(scope="module")
 def forkserver_for_test() -> Iterator[tuple[subprocess.Popen, Path]]:
-    directory = Path(tempfile.mkdtemp(prefix="marl-fs-test-"))
-    server, path = start_forkserver(directory)
-    deadline = time.monotonic() + 120
-    while not path.exists() and server.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert path.exists(), f"the fork server did not start: {(directory / 'server.log').read_text()}"
-    yield server, path
-    server.terminate()
-    server.wait(timeout=30)
-    shutil.rmtree(directory, ignore_errors=True)
+    with running_forkserver("marl-fs-test-", wait=True) as served:
+        yield served
 
 
 PROBE = """\
