@@ -1,20 +1,22 @@
 """How a free-kick run's training episodes end, window by window.
 
 Every free-kick episode ends one way: a goal, the ball out, a touch by the defender or the goalkeeper,
-or the time limit. The trainer writes each training episode's ending to ``RUN/episodes.csv`` (column
-``outcome``); this script reads it back and reports, per run, the first training goal, the goals in the
-first ``--early`` episodes, and the share of each ending in consecutive windows of ``--window``
-episodes: a markdown table on stdout and, with ``--plot``, the shares over the whole run, one panel
-per run.
+or the time limit. The trainer writes each training episode's ending and length to ``RUN/episodes.csv``
+(columns ``outcome`` and ``steps``); this script reads them back and reports, per run, the first
+training goal, the goals in the first ``--early`` episodes, and per window of ``--window`` consecutive
+episodes the share of each ending and the mean decisions per episode: a markdown table on stdout and,
+with ``--plot``, the shares stacked, one panel per run.
 
     python benchmarks/free_kick_outcomes.py runs/fk/repro_macro_budget/jal/seed_2 \
-        runs/fk/repro_macro_budget/jal/seed_4 --upto 15000 --plot outcomes.png
+        runs/fk/repro_macro_budget/jal/seed_4 --upto 10000 --window 2500 --plot outcomes.png
 
-The shares tell apart runs that will learn from runs that are stuck long before a validation does:
-a team that has stopped running out the clock and shoots at the goal (defender touches) finds its
-first goals; a team that still runs out the clock after thousands of episodes and then settles on
-shooting wide does not. Nothing is trained, replayed or timed: it reads CSV files, one core, well under
-a second per run.
+A run that never scores shows it here thousands of episodes before its validations can: in the
+budget preset's runs measured so far, the runs that went on to learn had, by episodes 5 000-7 500,
+stopped running out the clock and split their shots between the ball out and the defender, in
+episodes of 7-10 decisions, while the stuck ones still ran out the clock in a third or more of their
+episodes or shot the ball out from the spot in nearly all of them, in episodes of under 4 decisions
+(docs/results/ddpg_efficient.md, round twenty-five). Nothing is trained, replayed or timed: it reads
+CSV files, one core, well under a second per run.
 """
 
 from __future__ import annotations
@@ -106,8 +108,9 @@ def outcome_table(runs: dict[str, EpisodeLog], size: int, early: int, upto: int 
     return "\n".join(lines)
 
 
-def plot(runs: dict[str, EpisodeLog], size: int, path: Path) -> None:
-    """One panel per run: the share of each ending per window of ``size`` episodes, stacked."""
+def plot(runs: dict[str, EpisodeLog], size: int, path: Path, upto: int | None = None) -> None:
+    """One panel per run: the share of each ending per window of ``size`` episodes up to episode
+    ``upto`` (default: all), stacked."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -119,7 +122,7 @@ def plot(runs: dict[str, EpisodeLog], size: int, path: Path) -> None:
     }  # fmt: skip
     fig, axes = plt.subplots(1, len(runs), figsize=(3.6 * len(runs), 3.2), sharey=True, squeeze=False)
     for ax, (name, log) in zip(axes[0], runs.items(), strict=True):
-        cut = windows(log, size)
+        cut = windows(log, size, upto)
         # Each window's shares hold from its first episode to its last: the last value is repeated at
         # the run's end so that step="post" draws the last window too.
         edges = [window.start for window in cut] + [cut[-1].end] if cut else [0, 1]
@@ -140,12 +143,12 @@ def plot(runs: dict[str, EpisodeLog], size: int, path: Path) -> None:
 
 def run_names(run_dirs: Sequence[str]) -> list[str]:
     """The shortest tails of ``run_dirs`` (two path parts at least) that tell every run apart."""
-    parts = [Path(run).resolve().parts for run in run_dirs]
+    parts = [Path(run).absolute().parts for run in run_dirs]
     for depth in range(2, max(len(p) for p in parts) + 1):
         names = ["/".join(p[-depth:]) for p in parts]
         if len(set(names)) == len(names):
             return names
-    return [str(Path(run).resolve()) for run in run_dirs]  # the same directory named twice
+    return [str(Path(run).absolute()) for run in run_dirs]  # the same directory named twice
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -155,7 +158,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--early", type=int, default=10000, help="count the goals of this many first episodes (default 10000)"
     )
-    parser.add_argument("--upto", type=int, help="tabulate the windows up to this episode (default: the whole run)")
+    parser.add_argument(
+        "--upto", type=int, help="tabulate and plot the windows up to this episode (default: the whole run)"
+    )
     parser.add_argument("--plot", type=Path, help="write the stacked shares of every run here (a PNG)")
     args = parser.parse_args(argv)
     for flag in ("window", "early", "upto"):
@@ -168,7 +173,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(str(error))
     print(outcome_table(runs, args.window, args.early, args.upto))
     if args.plot is not None:
-        plot(runs, args.window, args.plot)
+        plot(runs, args.window, args.plot, args.upto)
         print(f"wrote {args.plot}")
     return 0
 
