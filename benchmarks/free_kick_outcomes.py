@@ -29,6 +29,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from agents.experiments.ddpg import EARLY_EPISODES, training_goals
+
 OUTCOMES = ("goal", "out", "defender_touch", "keeper_touch", "timeout")
 EPISODES_FILE = "episodes.csv"
 
@@ -86,9 +88,11 @@ def windows(log: EpisodeLog, size: int, upto: int | None = None) -> list[Window]
     return cut
 
 
-def first_goal(outcomes: Sequence[str]) -> int | None:
-    """The 1-based training episode of the first goal, ``None`` without one."""
-    return next((episode for episode, outcome in enumerate(outcomes, start=1) if outcome == "goal"), None)
+def first_goal(outcomes: Sequence[str], early: int = EARLY_EPISODES) -> tuple[int | None, int]:
+    """The 1-based training episode of the first goal (``None`` without one) and the goals in the first
+    ``early`` episodes, counted as the reproduction's per-run table counts them."""
+    rows = ({"kind": "episode", "episode": episode, "outcome": outcome} for episode, outcome in enumerate(outcomes, 1))
+    return training_goals(rows, early)
 
 
 def outcome_table(runs: dict[str, EpisodeLog], size: int, early: int, upto: int | None = None) -> str:
@@ -98,8 +102,7 @@ def outcome_table(runs: dict[str, EpisodeLog], size: int, early: int, upto: int 
     lines = [f"| run | episodes | first training goal | goals in the first {early} | {shares_head} | steps |"]
     lines.append("|---" * (5 + len(OUTCOMES)) + "|")
     for name, log in runs.items():
-        goal = first_goal(log.outcomes)
-        early_goals = sum(outcome == "goal" for outcome in log.outcomes[:early])
+        goal, early_goals = first_goal(log.outcomes, early)
         for index, window in enumerate(windows(log, size, upto)):
             head = [name, "—" if goal is None else f"{goal}", f"{early_goals}"] if index == 0 else ["", "", ""]
             cells = [*head[:1], f"{window.start + 1}-{window.end}", *head[1:]]
@@ -156,7 +159,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("runs", nargs="+", help="free-kick training run directories (each has episodes.csv)")
     parser.add_argument("--window", type=int, default=5000, help="episodes per window (default 5000)")
     parser.add_argument(
-        "--early", type=int, default=10000, help="count the goals of this many first episodes (default 10000)"
+        "--early",
+        type=int,
+        default=EARLY_EPISODES,
+        help=f"count the goals of this many first episodes (default {EARLY_EPISODES})",
     )
     parser.add_argument(
         "--upto", type=int, help="tabulate and plot the windows up to this episode (default: the whole run)"
