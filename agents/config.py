@@ -53,6 +53,10 @@ class LearnerEntry:
     team_reward: Literal["mean", "sum", "first"] = "mean"  # how members' rewards become the team's reward
     frozen: bool = False  # act but never learn (a fixed policy, e.g. a challenger's opponent)
     init: str | None = None  # checkpoint file or run dir to load this learner's state from ("PATH#name": that one)
+    # This learner's own seed in place of the run seed: its initial weights, exploration and replay draws
+    # follow it while the env's episodes still follow the run seed, so a run's starts and its learner's
+    # draws can be varied one at a time. None: the run seed.
+    seed: int | None = param(None, low=0)
     config: Any = field(default_factory=dict)  # the learner type's hyperparameters (validated against its Config)
 
 

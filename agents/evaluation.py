@@ -103,7 +103,8 @@ def policy_config(
         elif name in random_names:
             config.learners[name] = _played_by(entry, "random", random_like(entry.config))
         elif name in fresh_names:
-            entry.frozen, entry.init = False, None
+            # A fresh copy draws from the challenge's seed, not from a seed of the run it copies.
+            entry.frozen, entry.init, entry.seed = False, None, None
         else:
             entry.frozen, entry.init = True, f"{path}#{name}"
     return config, path

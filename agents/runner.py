@@ -333,7 +333,8 @@ class Runner:
             else:
                 obs_space, act_space = self._shared_spaces(name, entry.agents)
                 ids, members = tuple(entry.agents), ()
-            spec = LearnerSpec(name, ids, obs_space, act_space, learner_seed(run_seed, name), members, self.env)
+            own_seed = run_seed if entry.seed is None else entry.seed
+            spec = LearnerSpec(name, ids, obs_space, act_space, learner_seed(own_seed, name), members, self.env)
             learner = module.build(spec, entry.config)
             if entry.init:
                 load_into(

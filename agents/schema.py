@@ -72,6 +72,8 @@ def check_params(config: Any) -> None:
 
 def _check_range(spec: dataclasses.Field, value: Any, given: Any, source: str, key: str) -> None:
     low, high = spec.metadata.get("low"), spec.metadata.get("high")
+    if value is None:  # an optional key left unset has no range to be in
+        return
     if (low is not None and value < low) or (high is not None and value > high):
         bounds = f">= {low}" if high is None else f"<= {high}" if low is None else f"in [{low}, {high}]"
         raise ConfigError(f"{source}: {key}: expected a value {bounds}, got {given!r}")

@@ -76,6 +76,9 @@ def test_bad_values_name_the_file_and_the_key(tmp_path, extra, key, what):
             "already controlled by learners.a",
         ),
         ("  a: {type: random, agents: [x], joint: maybe}\n", "learners.a.joint", "expected true or false"),
+        ("  a: {type: random, agents: [x], seed: -1}\n", "learners.a.seed", "expected a value >= 0"),
+        ("  a: {type: random, agents: [x], seed: true}\n", "learners.a.seed", "expected an integer"),
+        ("  a: {type: random, agents: [x], seed: 1.5}\n", "learners.a.seed", "expected an integer"),
     ],
 )
 def test_bad_learner_entries(tmp_path, learners, key, what):

@@ -242,3 +242,11 @@ def test_the_docs_example_runs(circle_run, capsys):
     lines = [line.split() for line in capsys.readouterr().out.splitlines()]
     assert [line[0] for line in lines] == ["0", "1", "2"]
     assert all(line[1] in ("reached", "timeout") for line in lines)
+
+
+def test_a_challenger_draws_from_the_challenge_seed_not_its_runs_learner_seed(tmp_path):
+    run_dir = tmp_path / "run"
+    Trainer(load_run_config(None, [*SMALL, "learners.attacker.seed=7", "learners.defender.seed=8"]), run_dir).run()
+    config, _ = policy_config(run_dir, fresh=["attacker"])
+    assert config.learners["attacker"].seed is None and not config.learners["attacker"].frozen
+    assert config.learners["defender"].seed == 8 and config.learners["defender"].frozen

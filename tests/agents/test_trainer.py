@@ -209,6 +209,30 @@ def test_same_seed_gives_identical_metrics():
     assert other != first
 
 
+def test_a_learner_seed_moves_that_learners_draws_and_nothing_else():
+    """``learners.<name>.seed`` replaces the run seed for that learner only; the episodes keep the run's."""
+    plain = Trainer(load_run_config(None, [*SMALL, "seed=1"])).run().history
+    same = Trainer(load_run_config(None, [*SMALL, "seed=1", "learners.attacker.seed=1"])).run().history
+    assert same == plain  # naming the run seed itself changes nothing
+    moved = Trainer(load_run_config(None, [*SMALL, "seed=1", "learners.attacker.seed=0"])).run().history
+    assert moved != plain
+    episodes = [(row["episode"], row["seed"]) for row in plain if row["kind"] == "episode"]
+    assert [(row["episode"], row["seed"]) for row in moved if row["kind"] == "episode"] == episodes
+
+
+def test_a_learner_seed_is_the_seed_its_learner_is_built_with(recorder_type):
+    config = load_run_config(
+        data={
+            "seed": 2,
+            "env": {"id": "tests:tick"},
+            "learners": {"a": {"type": "record", "agents": ["a"], "seed": 5}, "b": {"type": "record", "agents": ["b"]}},
+        }
+    )
+    seeds = {c.name: c.learner.spec.seed for c in Runner(config, env=TickEnv()).controllers}
+    for name, expected in {"a": agents.runner.learner_seed(5, "a"), "b": agents.runner.learner_seed(2, "b")}.items():
+        assert (seeds[name].entropy, seeds[name].spawn_key) == (expected.entropy, expected.spawn_key)
+
+
 KILL_SETS = ["checkpoint.every=25", "eval.every=50", "eval.episodes=10", "train.progress=off"]
 
 
