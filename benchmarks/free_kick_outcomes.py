@@ -88,7 +88,7 @@ def windows(log: EpisodeLog, size: int, upto: int | None = None) -> list[Window]
     return cut
 
 
-def first_goal(outcomes: Sequence[str], early: int = EARLY_EPISODES) -> tuple[int | None, int]:
+def first_and_early_goals(outcomes: Sequence[str], early: int = EARLY_EPISODES) -> tuple[int | None, int]:
     """The 1-based training episode of the first goal (``None`` without one) and the goals in the first
     ``early`` episodes, counted as the reproduction's per-run table counts them."""
     rows = ({"kind": "episode", "episode": episode, "outcome": outcome} for episode, outcome in enumerate(outcomes, 1))
@@ -102,7 +102,7 @@ def outcome_table(runs: dict[str, EpisodeLog], size: int, early: int, upto: int 
     lines = [f"| run | episodes | first training goal | goals in the first {early} | {shares_head} | steps |"]
     lines.append("|---" * (5 + len(OUTCOMES)) + "|")
     for name, log in runs.items():
-        goal, early_goals = first_goal(log.outcomes, early)
+        goal, early_goals = first_and_early_goals(log.outcomes, early)
         for index, window in enumerate(windows(log, size, upto)):
             head = [name, "—" if goal is None else f"{goal}", f"{early_goals}"] if index == 0 else ["", "", ""]
             cells = [*head[:1], f"{window.start + 1}-{window.end}", *head[1:]]

@@ -49,9 +49,9 @@ def test_windows_are_consecutive_and_the_last_is_cut_at_the_end(outcomes):
 
 
 def test_the_first_goal_is_one_based_and_none_without_one(outcomes):
-    assert outcomes.first_goal(["out", "timeout", "goal", "goal"])[0] == 3
-    assert outcomes.first_goal(["out", "defender_touch"])[0] is None
-    assert outcomes.first_goal(["goal", "out", "goal", "goal"], early=3) == (1, 2)
+    assert outcomes.first_and_early_goals(["out", "timeout", "goal", "goal"])[0] == 3
+    assert outcomes.first_and_early_goals(["out", "defender_touch"])[0] is None
+    assert outcomes.first_and_early_goals(["goal", "out", "goal", "goal"], early=3) == (1, 2)
 
 
 def test_the_table_gives_each_run_its_first_goal_early_goals_and_shares(outcomes):
